@@ -1,0 +1,1 @@
+"""The sarmission command line: parses arguments, calls the library, prints."""

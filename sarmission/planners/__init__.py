@@ -1,0 +1,35 @@
+"""Route planners: one interface (:class:`sarmission.types.Planner`), many strategies.
+
+``get_planner(name)`` returns a planner by its CLI name; ``planner_names()``
+lists them in the order the comparison table shows them. A strategy module
+registers itself in ``_REGISTRY`` below as ``name: "module:Class"``.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from sarmission.errors import ScenarioError
+from sarmission.types import Planner
+
+_REGISTRY: dict[str, str] = {
+    "square": "sarmission.planners.patterns:SquarePattern",
+    "trapezoidal": "sarmission.planners.patterns:TrapezoidalPattern",
+    "classic-dp": "sarmission.planners.dp:ClassicDP",
+    "paper-dp": "sarmission.planners.dp:PaperDP",
+}
+
+
+def planner_names() -> list[str]:
+    return list(_REGISTRY)
+
+
+def get_planner(name: str) -> Planner:
+    try:
+        target = _REGISTRY[name]
+    except KeyError:
+        raise ScenarioError(
+            "--method", f"unknown method {name!r}", f"use one of: {', '.join(_REGISTRY)}, all"
+        ) from None
+    module_name, cls_name = target.split(":")
+    return getattr(importlib.import_module(module_name), cls_name)()

@@ -114,6 +114,7 @@ class Scenario:
     aircraft: Aircraft
     weights: Weights = Weights()
     mission: MissionSettings = MissionSettings()
+    frame_origin: LatLon | None = None  # centre of the local frame; None: the area's centre
 
 
 # --------------------------------------------------------------------------

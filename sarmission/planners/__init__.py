@@ -17,6 +17,8 @@ _REGISTRY: dict[str, str] = {
     "trapezoidal": "sarmission.planners.patterns:TrapezoidalPattern",
     "classic-dp": "sarmission.planners.dp:ClassicDP",
     "paper-dp": "sarmission.planners.dp:PaperDP",
+    "lanes": "sarmission.planners.patterns:BestLanes",
+    "optimised": "sarmission.planners.optimise:LocalSearch",
 }
 
 

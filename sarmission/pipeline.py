@@ -1,0 +1,167 @@
+"""The whole job in one call: scenario file -> plans per method -> scores -> files.
+
+Everything the CLI's ``plan`` command does is here, so a script can do the same
+with ``import sarmission.pipeline``. Each stage is the library's own module; this
+module only chains them and gathers what the comparison table shows.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from sarmission.coverage import PathCoverage, path_coverage
+from sarmission.grid import build_grid
+from sarmission.mission import build_missions
+from sarmission.model import RouteScore, score_route
+from sarmission.path import build_path
+from sarmission.planners import get_planner, planner_names
+from sarmission.scenario import load_scenario, localize
+from sarmission.types import CellRoute, FlightPath, Grid, LocalScenario, Mission, Phase
+
+
+@dataclass(frozen=True, eq=False)
+class MethodResult:
+    """One method's plan, from the cell route to the missions."""
+
+    method: str
+    route: CellRoute
+    score: RouteScore  # the paper's grid-model figures, J among them
+    path: FlightPath
+    coverage: PathCoverage  # measured on the flown path, not the cell route
+    missions: tuple[Mission, ...]
+    path_time_s: float  # the flown path at transit / search speeds
+
+    @property
+    def mission_items(self) -> int:
+        """Items including home, summed over the missions (what the vehicle stores)."""
+        return sum(len(m.items) + 1 for m in self.missions)
+
+
+@dataclass(frozen=True, eq=False)
+class PlanResult:
+    site: LocalScenario
+    grid: Grid
+    results: tuple[MethodResult, ...]
+
+    def best(self) -> MethodResult:
+        return min(self.results, key=lambda r: r.score.J)
+
+
+def resolve_methods(method: str) -> list[str]:
+    """``all`` or a comma-separated list -> planner names (checked by get_planner)."""
+    if method == "all":
+        return planner_names()
+    names = [m.strip() for m in method.split(",") if m.strip()]
+    for name in names:
+        get_planner(name)  # raises a ScenarioError naming --method
+    return names
+
+
+def path_flight_time_s(site: LocalScenario, path: FlightPath) -> float:
+    """Time to fly the path: transit phases at transit speed, search at search speed."""
+    aircraft = site.scenario.aircraft
+    xy = path.xy()
+    total = 0.0
+    for a, b, pa in zip(xy[:-1], xy[1:], path.points[:-1]):
+        speed = aircraft.search_speed_mps if pa.phase is Phase.SEARCH else aircraft.transit_speed_mps
+        total += math.dist(a, b) / speed
+    return total
+
+
+def plan_site(site: LocalScenario, methods: list[str]) -> PlanResult:
+    grid = build_grid(site)
+    results = []
+    for name in methods:
+        planner = get_planner(name)
+        started = time.perf_counter()
+        route = planner.plan(site, grid)
+        if not route.plan_time_s:
+            route = CellRoute(
+                route.method, route.cells, time.perf_counter() - started, route.notes
+            )
+        score = score_route(site, grid, route)
+        path = build_path(site, grid, route)
+        results.append(
+            MethodResult(
+                method=name,
+                route=route,
+                score=score,
+                path=path,
+                coverage=path_coverage(site, path),
+                missions=tuple(build_missions(site, path)),
+                path_time_s=path_flight_time_s(site, path),
+            )
+        )
+    return PlanResult(site=site, grid=grid, results=tuple(results))
+
+
+def plan_scenario(scenario_path: str | Path, method: str = "paper-dp") -> PlanResult:
+    """Load, localise and plan a scenario file with one or more methods."""
+    site = localize(load_scenario(scenario_path))
+    return plan_site(site, resolve_methods(method))
+
+
+def comparison_rows(plan: PlanResult) -> list[dict]:
+    """One dict per method: the Table 3 figures plus the flown path's own."""
+    rows = []
+    for r in plan.results:
+        s = r.score
+        rows.append(
+            {
+                "method": r.method,
+                "length_m": s.length_m,
+                "flight_time_s": s.flight_time_s,
+                "missed_rate": s.missed_rate,
+                "research_rate": s.research_rate,
+                "J": s.J,
+                "plan_time_s": r.route.plan_time_s,
+                "cells": s.n_cells,
+                "revisits": s.n_revisits,
+                "turns": s.n_turns,
+                "path_length_m": r.path.length_m(),
+                "path_flight_time_s": r.path_time_s,
+                "path_coverage_rate": r.coverage.coverage_rate,
+                "path_missed_area_m2": r.coverage.missed_area_m2,
+                "path_research_area_m2": r.coverage.research_area_m2,
+                "missions": len(r.missions),
+                "mission_items": r.mission_items,
+            }
+        )
+    return rows
+
+
+def _hms(seconds: float) -> str:
+    m, s = divmod(int(round(seconds)), 60)
+    h, m = divmod(m, 60)
+    return f"{h}:{m:02d}:{s:02d}"
+
+
+def format_table(rows: list[dict]) -> str:
+    """A plain-text table, one row per method, in the spirit of the paper's Table 3."""
+    headers = [
+        ("method", "method", lambda v: v),
+        ("J", "J", lambda v: f"{v:.4f}"),
+        ("length_m", "length km", lambda v: f"{v / 1000:.1f}"),
+        ("flight_time_s", "time h:m:s", _hms),
+        ("missed_rate", "missed %", lambda v: f"{100 * v:.2f}"),
+        ("research_rate", "re-search %", lambda v: f"{100 * v:.2f}"),
+        ("path_length_m", "flown km", lambda v: f"{v / 1000:.1f}"),
+        ("path_coverage_rate", "flown cover %", lambda v: f"{100 * v:.2f}"),
+        ("mission_items", "items", lambda v: str(v)),
+        ("plan_time_s", "plan s", lambda v: f"{v:.2f}"),
+    ]
+    cells = [[h[1] for h in headers]]
+    for row in rows:
+        cells.append([fmt(row[key]) for key, _, fmt in headers])
+    widths = [max(len(c[i]) for c in cells) for i in range(len(headers))]
+    lines = []
+    for n, c in enumerate(cells):
+        lines.append(
+            "  ".join(v.ljust(w) if i == 0 else v.rjust(w) for i, (v, w) in enumerate(zip(c, widths)))
+        )
+        if n == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    return "\n".join(lines)

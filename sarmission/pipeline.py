@@ -165,3 +165,50 @@ def format_table(rows: list[dict]) -> str:
         if n == 0:
             lines.append("  ".join("-" * w for w in widths))
     return "\n".join(lines)
+
+
+def _metrics_legend(r: MethodResult) -> dict[str, str]:
+    s = r.score
+    return {
+        "J (paper)": f"{s.J:.4f}",
+        "route length": f"{s.length_m / 1000:.1f} km",
+        "flown length": f"{r.path.length_m() / 1000:.1f} km",
+        "flight time": _hms(r.path_time_s),
+        "missed (grid)": f"{100 * s.missed_rate:.2f} %",
+        "re-search (grid)": f"{100 * s.research_rate:.2f} %",
+        "coverage (flown)": f"{100 * r.coverage.coverage_rate:.2f} %",
+        "mission items": str(r.mission_items),
+    }
+
+
+def write_plan_result(out_dir: Path, plan: PlanResult) -> list[Path]:
+    """Write every method's files; with several methods, one sub-folder each plus
+    ``comparison.png`` and ``comparison.json`` beside them."""
+    import json
+
+    from sarmission.writers import prepare_out_dir, write_outputs
+    from sarmission.writers.atomic import write_text_atomic
+    from sarmission.writers.png import MapPanel, comparison_png
+
+    out = prepare_out_dir(out_dir)
+    stem = "mission"
+    written: list[Path] = []
+    several = len(plan.results) > 1
+    for r in plan.results:
+        written += write_outputs(
+            out / r.method if several else out,
+            stem,
+            plan.site,
+            plan.grid,
+            r.route,
+            r.path,
+            r.missions,
+            _metrics_legend(r),
+            swept=r.coverage.swept,
+        )
+    if several:
+        panels = [MapPanel(r.method, r.score.J, r.path, r.coverage.swept) for r in plan.results]
+        written.append(comparison_png(out / "comparison.png", plan.site, panels, grid=plan.grid))
+        text = json.dumps(comparison_rows(plan), indent=2, allow_nan=False) + "\n"
+        written.append(write_text_atomic(out / "comparison.json", text))
+    return written

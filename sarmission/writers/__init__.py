@@ -1,0 +1,106 @@
+"""File writers: QGroundControl .plan, QGC WPL .waypoints, GeoJSON, KML, PNG.
+
+Every writer is atomic (:mod:`sarmission.writers.atomic`): a file is complete
+or absent. :func:`write_outputs` writes the whole set for one plan. The PNG
+maps live in :mod:`sarmission.writers.png` (imported on use: matplotlib is slow
+to load).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from sarmission.errors import ScenarioError
+from sarmission.types import CellRoute, FlightPath, Grid, LocalScenario, Mission
+from sarmission.writers.geojson import geojson_dict, write_geojson
+from sarmission.writers.kml import kml_tree, write_kml
+from sarmission.writers.plan import plan_json, write_plan
+from sarmission.writers.waypoints import waypoints_text, write_waypoints
+
+__all__ = [
+    "geojson_dict",
+    "kml_tree",
+    "plan_json",
+    "prepare_out_dir",
+    "swept_coverage",
+    "waypoints_text",
+    "write_geojson",
+    "write_kml",
+    "write_outputs",
+    "write_plan",
+    "write_waypoints",
+]
+
+
+def prepare_out_dir(out_dir: str | os.PathLike) -> Path:
+    """Create ``out_dir`` if needed; ScenarioError (field ``--out``) if it cannot hold files."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(
+            "--out", f"{out} exists and is not a directory", "give a directory path"
+        )
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ScenarioError(
+            "--out", f"cannot create {out}: {exc.strerror or exc}", "give a writable directory"
+        ) from exc
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise ScenarioError("--out", f"{out} is not writable", "give a writable directory")
+    return out
+
+
+def swept_coverage(site: LocalScenario, path: FlightPath):
+    """The area the sensor sweeps: coverage.path_coverage's, else path buffer(r_s) within the area."""
+    try:
+        from sarmission.coverage import path_coverage
+    except ImportError:
+        path_coverage = None
+    if path_coverage is not None:
+        return path_coverage(site, path).swept
+    from shapely.geometry import LineString, Point
+
+    xy = path.xy()
+    line = LineString(xy) if len(xy) >= 2 else Point(xy[0])
+    return line.buffer(site.scenario.aircraft.sensor_radius_m).intersection(site.area)
+
+
+def write_outputs(
+    out_dir: str | os.PathLike,
+    stem: str,
+    site: LocalScenario,
+    grid: Grid | None,
+    route: CellRoute | None,
+    path: FlightPath,
+    missions: Sequence[Mission],
+    metrics: Mapping[str, str],
+    swept=None,
+) -> list[Path]:
+    """Write stem.plan/.waypoints (stem_1, stem_2, ... when split), .geojson, .kml, .png.
+
+    Returns the paths written, in that order.
+    """
+    out = prepare_out_dir(out_dir)
+    written: list[Path] = []
+    try:
+        if len(missions) == 1:
+            written.append(write_plan(out / f"{stem}.plan", missions[0]))
+            written.append(write_waypoints(out / f"{stem}.waypoints", missions[0]))
+        else:
+            for k, m in enumerate(missions, start=1):
+                written.append(write_plan(out / f"{stem}_{k}.plan", m))
+                written.append(write_waypoints(out / f"{stem}_{k}.waypoints", m))
+        written.append(write_geojson(out / f"{stem}.geojson", site, grid, route, path, missions))
+        written.append(write_kml(out / f"{stem}.kml", site, path, missions))
+        from sarmission.writers.png import write_png  # matplotlib only when drawing
+
+        if swept is None:
+            swept = swept_coverage(site, path)
+        written.append(write_png(out / f"{stem}.png", site, grid, path, swept, metrics))
+    except PermissionError as exc:
+        raise ScenarioError(
+            "--out", f"cannot write in {out}: {exc.strerror}", "give a writable directory"
+        ) from exc
+    return written

@@ -1,0 +1,448 @@
+"""A flight path as MAVLink mission items, a geofence, and the checks an
+autopilot would otherwise make at upload time (item limit, fence limit,
+endurance).
+
+Item sequence of one sortie (``Mission.items``; home is never among them)::
+
+    NAV_TAKEOFF            at the airport, takeoff altitude, param1 = pitch
+    DO_CHANGE_SPEED        transit speed
+    NAV_WAYPOINT ...       transit out, at transit altitude
+    NAV_WAYPOINT           first search point, at search altitude
+    DO_CHANGE_SPEED        search speed: from the first search point on
+    NAV_WAYPOINT ...       the search, at search altitude
+    DO_CHANGE_SPEED        transit speed: from the last search point on
+    NAV_WAYPOINT ...       the way home, at transit altitude
+    DO_LAND_START          (Landing.LAND) ...
+    NAV_LAND               ... at the airport, altitude 0
+    NAV_RETURN_TO_LAUNCH   (Landing.RTL) instead of the two above
+
+A leg is flown at search speed when both its ends are SEARCH points, otherwise
+at transit speed; a DO_CHANGE_SPEED follows the waypoint where that changes
+(a DO item runs as soon as the NAV item before it completes).
+
+Frames follow what QGroundControl writes: MAV_FRAME_GLOBAL_RELATIVE_ALT for
+the items with a position (take-off, waypoints, land), MAV_FRAME_MISSION for
+the items without one (DO_CHANGE_SPEED and DO_LAND_START as QGC's SpeedSection
+and LandingComplexItem write them, and NAV_RETURN_TO_LAUNCH, which QGC gives
+MAV_FRAME_MISSION because it specifies no coordinate). Yaw params are NaN
+("no preference", the MAVLink convention); writers turn NaN into null.
+
+Item limits (home included, as the autopilot counts them):
+
+- ArduPilot: (mission storage bytes - 4) / 15 items: 655 on 16 KB boards and
+  SITL (the default ``max_items``), 1312 on 32 KB boards, 308 on 8-15 KB.
+  Fence: 84 items (one per polygon vertex, one per circle).
+- PX4: 500 items on flight controllers (10000 in SITL); fence 63 items.
+
+Set ``MissionSettings.max_items`` / ``max_fence_items`` for the target.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import shapely
+from pymavlink.dialects.v20 import common as mavlink
+from pyproj import Geod
+from shapely.geometry import Polygon
+
+from sarmission.errors import PlanningError
+from sarmission.types import (
+    CircleZone,
+    FenceCircle,
+    FencePolygon,
+    FlightPath,
+    Landing,
+    LatLon,
+    LocalScenario,
+    Mission,
+    MissionItem,
+    PathPoint,
+    Phase,
+)
+
+XY = tuple[float, float]
+Transit = Callable[[XY, XY], Sequence[XY]]
+
+NAV_FRAME = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+DO_FRAME = mavlink.MAV_FRAME_MISSION
+SPEED_TYPE_AIRSPEED = 0  # DO_CHANGE_SPEED param1 (MAVLink SPEED_TYPE_AIRSPEED)
+THROTTLE_UNCHANGED = -1.0  # DO_CHANGE_SPEED param3
+HOME_ALT_M = 0.0  # maritime airports: home at sea level unless told otherwise
+_AT_AIRPORT_M = 1.0  # a path end this close to the airport is the airport
+
+# Commands whose item carries a position (lat/lon/alt in params 5-7).
+POSITIONED_COMMANDS = frozenset(
+    {mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LAND}
+)
+
+_GEOD = Geod(ellps="WGS84")
+
+
+@dataclass(frozen=True)
+class MissionStats:
+    """What one built mission holds, counted from its item list."""
+
+    item_count: int  # home + items: what the autopilot's limit counts
+    waypoint_count: int  # NAV_WAYPOINT items
+    speed_change_count: int
+    fence_item_count: int  # polygon vertices + circles
+    distance_m: float  # along the positioned items (and back home for RTL)
+    flight_time_s: float  # each leg at the speed in effect when it starts
+
+
+# --------------------------------------------------------------------------
+# Public entry points.
+
+
+def build_missions(
+    site: LocalScenario, path: FlightPath, transit: Transit | None = None
+) -> list[Mission]:
+    """The mission(s) flying ``path``; one unless the scenario allows a split.
+
+    Without ``MissionSettings.split`` a mission over the item limit or the
+    usable endurance raises :class:`PlanningError`. With it, the search part
+    is cut into sorties, each with its own take-off and landing; ``transit``
+    (default: the shortest zone-free polyline of :mod:`sarmission.transit`)
+    gives the flight from the airport to where a sortie's search resumes and
+    back.
+    """
+    settings = site.scenario.mission
+    fence = build_fence(site)
+    fence_items = fence_item_count(fence)
+    if fence_items > settings.max_fence_items:
+        raise PlanningError(
+            f"geofence needs {fence_items} items, over the limit max_fence_items = "
+            f"{settings.max_fence_items} (ArduPilot 84, PX4 63)",
+            "simplify the polygon zones (fewer vertices), use circle zones, "
+            "or raise max_fence_items if the autopilot allows it",
+        )
+
+    mission = _mission(site, path, fence, name=site.scenario.name)
+    count = 1 + len(mission.items)
+    time_s = flight_time_s(site, path)
+    usable_s = usable_endurance_s(site)
+    over_items = count > settings.max_items
+    over_time = usable_s is not None and time_s > usable_s
+    if not (over_items or over_time):
+        return [mission]
+    if not settings.split:
+        if over_items:
+            raise PlanningError(
+                f"mission has {count} items (home included), over the limit "
+                f"max_items = {settings.max_items}",
+                "raise max_items if the autopilot has more mission storage "
+                "(ArduPilot 1312 on 32 KB boards), set split = true to fly it in "
+                "several sorties, or use a larger sensor radius (fewer cells)",
+            )
+        raise PlanningError(
+            f"mission needs {time_s / 60:.1f} min of flight, over the usable endurance "
+            f"{usable_s / 60:.1f} min (endurance_s x (1 - reserve_fraction))",
+            "set split = true to fly it in several sorties, shrink the area, "
+            "or use a larger sensor radius",
+        )
+    return _split(site, path, fence, transit or _default_transit(site))
+
+
+def mission_stats(mission: Mission) -> MissionStats:
+    """Count what was built: items, waypoints, distance and time from the items."""
+    speed = mission.cruise_speed_mps
+    time_s = 0.0
+    distance = 0.0
+    here: LatLon | None = None
+    for item in mission.items:
+        if item.command == mavlink.MAV_CMD_DO_CHANGE_SPEED and item.param2 > 0:
+            speed = item.param2
+            continue
+        target = None
+        if item.command in POSITIONED_COMMANDS:
+            target = LatLon(item.lat_deg, item.lon_deg)
+        elif item.command == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            target = mission.home
+        if target is None:
+            continue
+        if here is not None:
+            leg = _geodesic_m(here, target)
+            distance += leg
+            if speed > 0:
+                time_s += leg / speed
+        here = target
+    return MissionStats(
+        item_count=1 + len(mission.items),
+        waypoint_count=sum(i.command == mavlink.MAV_CMD_NAV_WAYPOINT for i in mission.items),
+        speed_change_count=sum(i.command == mavlink.MAV_CMD_DO_CHANGE_SPEED for i in mission.items),
+        fence_item_count=fence_item_count(mission.fence),
+        distance_m=distance,
+        flight_time_s=time_s,
+    )
+
+
+def flight_time_s(site: LocalScenario, path: FlightPath) -> float:
+    """Time along ``path``: search legs at search speed, all others at transit speed."""
+    aircraft = site.scenario.aircraft
+    total = 0.0
+    for a, b in zip(path.points, path.points[1:], strict=False):
+        leg = math.hypot(b.x_m - a.x_m, b.y_m - a.y_m)
+        total += leg / (
+            aircraft.search_speed_mps if _is_search_leg(a, b) else aircraft.transit_speed_mps
+        )
+    return total
+
+
+def usable_endurance_s(site: LocalScenario) -> float | None:
+    """endurance_s x (1 - reserve_fraction), or None when endurance is not given."""
+    aircraft = site.scenario.aircraft
+    if aircraft.endurance_s is None:
+        return None
+    return aircraft.endurance_s * (1.0 - aircraft.reserve_fraction)
+
+
+def build_fence(site: LocalScenario) -> tuple[FencePolygon | FenceCircle, ...]:
+    """Exclusion fences for the no-fly zones, margins included.
+
+    Circle zones become a circle of radius + margin. Polygon and rectangle
+    zones become a polygon around the keep-out: the zone grown with mitred
+    corners as far as the keep-out reaches (it covers the rounded keep-out
+    with about as many vertices as the zone has, not one per fillet segment),
+    or the keep-out itself where that would not cover it.
+    """
+    fence: list[FencePolygon | FenceCircle] = []
+    for zone in site.zones:
+        if isinstance(zone.source, CircleZone):
+            fence.append(
+                FenceCircle(
+                    center=zone.source.center,
+                    radius_m=zone.source.radius_m + zone.source.margin_m,
+                )
+            )
+            continue
+        ring = _fence_ring(zone.shape, zone.keep_out, zone.source.margin_m)
+        fence.append(FencePolygon(vertices=tuple(site.frame.latlon(x, y) for x, y in ring)))
+    return tuple(fence)
+
+
+def fence_item_count(fence: Sequence[FencePolygon | FenceCircle]) -> int:
+    """Fence items as uploaded: one per polygon vertex, one per circle."""
+    return sum(len(f.vertices) if isinstance(f, FencePolygon) else 1 for f in fence)
+
+
+def has_position(item: MissionItem) -> bool:
+    return item.command in POSITIONED_COMMANDS
+
+
+# --------------------------------------------------------------------------
+# Items.
+
+
+def _mission(
+    site: LocalScenario,
+    path: FlightPath,
+    fence: tuple[FencePolygon | FenceCircle, ...],
+    name: str,
+) -> Mission:
+    scenario = site.scenario
+    return Mission(
+        home=scenario.airport,
+        home_alt_m=HOME_ALT_M,
+        items=tuple(_items(site, path.points)),
+        fence=fence,
+        firmware=scenario.mission.firmware,
+        cruise_speed_mps=scenario.aircraft.transit_speed_mps,
+        # QGC only uses hoverSpeed for multirotors; it carries the search speed here.
+        hover_speed_mps=scenario.aircraft.search_speed_mps,
+        name=name,
+    )
+
+
+def _items(site: LocalScenario, points: Sequence[PathPoint]) -> list[MissionItem]:
+    scenario = site.scenario
+    aircraft = scenario.aircraft
+    settings = scenario.mission
+    airport = scenario.airport
+    ax, ay = site.airport_xy
+    nan = math.nan
+
+    pts = list(points)
+    if pts and math.hypot(pts[0].x_m - ax, pts[0].y_m - ay) <= _AT_AIRPORT_M:
+        pts = pts[1:]
+    last_is_airport = bool(pts) and math.hypot(pts[-1].x_m - ax, pts[-1].y_m - ay) <= _AT_AIRPORT_M
+
+    def speed(mps: float) -> MissionItem:
+        return MissionItem(
+            command=mavlink.MAV_CMD_DO_CHANGE_SPEED,
+            frame=DO_FRAME,
+            param1=SPEED_TYPE_AIRSPEED,
+            param2=mps,
+            param3=THROTTLE_UNCHANGED,
+        )
+
+    items = [
+        MissionItem(
+            command=mavlink.MAV_CMD_NAV_TAKEOFF,
+            frame=NAV_FRAME,
+            param1=settings.takeoff_pitch_deg,
+            param4=nan,
+            lat_deg=airport.lat_deg,
+            lon_deg=airport.lon_deg,
+            alt_m=settings.takeoff_altitude_m,
+        ),
+        speed(aircraft.transit_speed_mps),
+    ]
+    searching = False
+    flown = pts[:-1] if last_is_airport else pts
+    for i, p in enumerate(flown):
+        ll = site.frame.latlon(p.x_m, p.y_m)
+        alt = aircraft.search_altitude_m if p.phase == Phase.SEARCH else aircraft.transit_altitude_m
+        items.append(
+            MissionItem(
+                command=mavlink.MAV_CMD_NAV_WAYPOINT,
+                frame=NAV_FRAME,
+                param4=nan,
+                lat_deg=ll.lat_deg,
+                lon_deg=ll.lon_deg,
+                alt_m=alt,
+            )
+        )
+        nxt = pts[i + 1] if i + 1 < len(pts) else None
+        search_next = nxt is not None and _is_search_leg(p, nxt)
+        if search_next != searching:
+            searching = search_next
+            items.append(
+                speed(aircraft.search_speed_mps if searching else aircraft.transit_speed_mps)
+            )
+
+    if settings.landing == Landing.RTL:
+        items.append(MissionItem(command=mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, frame=DO_FRAME))
+    else:
+        items.append(MissionItem(command=mavlink.MAV_CMD_DO_LAND_START, frame=DO_FRAME))
+        items.append(
+            MissionItem(
+                command=mavlink.MAV_CMD_NAV_LAND,
+                frame=NAV_FRAME,
+                param4=nan,
+                lat_deg=airport.lat_deg,
+                lon_deg=airport.lon_deg,
+                alt_m=0.0,
+            )
+        )
+    return items
+
+
+def _is_search_leg(a: PathPoint, b: PathPoint) -> bool:
+    return a.phase == Phase.SEARCH and b.phase == Phase.SEARCH
+
+
+# --------------------------------------------------------------------------
+# Splitting into sorties.
+
+
+def _default_transit(site: LocalScenario) -> Transit:
+    from sarmission.transit import TransitGraph
+
+    graph = TransitGraph([z.keep_out for z in site.zones])
+    return graph.shortest_path
+
+
+def _split(
+    site: LocalScenario,
+    path: FlightPath,
+    fence: tuple[FencePolygon | FenceCircle, ...],
+    transit: Transit,
+) -> list[Mission]:
+    settings = site.scenario.mission
+    usable_s = usable_endurance_s(site)
+    pts = path.points
+    search_idx = [i for i, p in enumerate(pts) if p.phase == Phase.SEARCH]
+    if len(search_idx) < 2:
+        raise PlanningError(
+            "the mission is over its limits and has no search legs to split",
+            "raise max_items or the endurance, or shorten the transit",
+        )
+    first, last = search_idx[0], search_idx[-1]
+    airport = site.airport_xy
+    out_cache: dict[int, tuple[PathPoint, ...]] = {}
+    home_cache: dict[int, tuple[PathPoint, ...]] = {}
+
+    def out_leg(a: int) -> tuple[PathPoint, ...]:
+        if a == first:
+            return pts[:first]
+        if a not in out_cache:
+            line = transit(airport, (pts[a].x_m, pts[a].y_m))
+            out_cache[a] = tuple(PathPoint(x, y, Phase.TRANSIT_OUT) for x, y in line[:-1])
+        return out_cache[a]
+
+    def home_leg(b: int) -> tuple[PathPoint, ...]:
+        if b == last:
+            return pts[last + 1 :]
+        if b not in home_cache:
+            line = transit((pts[b].x_m, pts[b].y_m), airport)
+            home_cache[b] = tuple(PathPoint(x, y, Phase.TRANSIT_HOME) for x, y in line[1:])
+        return home_cache[b]
+
+    def sortie(a: int, b: int) -> FlightPath:
+        return FlightPath(out_leg(a) + pts[a : b + 1] + home_leg(b), path.min_turn_radius_m)
+
+    def fits(a: int, b: int) -> bool:
+        sub = sortie(a, b)
+        if 1 + len(_items(site, sub.points)) > settings.max_items:
+            return False
+        return usable_s is None or flight_time_s(site, sub) <= usable_s
+
+    # Chunk ends are search points, so every sortie starts and ends searching.
+    pos = {i: k for k, i in enumerate(search_idx)}
+    chunks: list[tuple[int, int]] = []
+    a = first
+    while a != last:
+        ka = pos[a]
+        lo, hi = ka + 1, len(search_idx) - 1
+        if not fits(a, search_idx[lo]):
+            raise PlanningError(
+                f"a sortie cannot fly even one search leg from point {a} within "
+                f"max_items = {settings.max_items} and the usable endurance "
+                f"{(usable_s or math.inf) / 60:.1f} min",
+                "raise max_items or endurance_s, lower reserve_fraction, "
+                "or move the airport closer to the area",
+            )
+        # Largest end that fits; the cost grows with the end almost monotonically.
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if fits(a, search_idx[mid]):
+                lo = mid
+            else:
+                hi = mid - 1
+        b = search_idx[lo]
+        chunks.append((a, b))
+        a = b
+
+    n = len(chunks)
+    name = site.scenario.name
+    return [
+        _mission(site, sortie(a, b), fence, name=f"{name} ({k}/{n})")
+        for k, (a, b) in enumerate(chunks, start=1)
+    ]
+
+
+# --------------------------------------------------------------------------
+# Geometry helpers.
+
+
+def _fence_ring(shape: Polygon, keep_out: Polygon, margin_m: float) -> list[XY]:
+    candidate = shape
+    if margin_m > 0:
+        # The keep-out may sit a little beyond the margin (chords of a rounded
+        # buffer pushed outwards); grow by the farthest it reaches, mitred.
+        reach_m = max(margin_m, shapely.hausdorff_distance(shape, keep_out, densify=0.25))
+        candidate = shape.buffer(reach_m * (1 + 1e-6) + 1e-3, join_style="mitre", mitre_limit=4.0)
+    if candidate.geom_type != "Polygon" or not candidate.buffer(1e-3).covers(keep_out):
+        candidate = keep_out
+    if candidate.geom_type != "Polygon":
+        candidate = max(candidate.geoms, key=lambda g: g.area)
+    coords = list(candidate.exterior.coords)[:-1]
+    return [(float(x), float(y)) for x, y in coords]
+
+
+def _geodesic_m(a: LatLon, b: LatLon) -> float:
+    _, _, d = _GEOD.inv(a.lon_deg, a.lat_deg, b.lon_deg, b.lat_deg)
+    return float(d)

@@ -1,0 +1,190 @@
+"""GeoJSON (RFC 7946) of a plan, for QGIS and web maps.
+
+One FeatureCollection, WGS84 ``[lon, lat]`` (``[lon, lat, alt]`` for
+waypoints, altitude in metres above home), exterior rings counter-clockwise.
+Every feature has a ``kind`` property so a map can style it:
+
+- ``area`` the search area; ``zone`` each no-fly zone as given and
+  ``keep_out`` the zone grown by its margin (``name``, ``margin_m``);
+- ``cell`` every grid cell that touches the area (``ix``, ``iy``,
+  ``searchable``, ``area_m2``);
+- ``route`` the planner's cell centres in order (``method``, ``cells``);
+- ``path`` the flown path, one LineString per phase run (``phase``,
+  ``length_m``);
+- ``home`` and ``waypoint`` the mission items with a position (``mission``
+  1.., ``seq`` as uploaded with home at 0, ``command``, ``command_name``,
+  ``frame``, ``alt_m``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+from shapely.geometry import LineString, Polygon, box
+from shapely.geometry.polygon import orient
+
+from sarmission.mission import has_position
+from sarmission.types import CellRoute, FlightPath, Grid, LocalScenario, Mission
+from sarmission.writers.atomic import write_text_atomic
+
+_DECIMALS = 9  # about 0.1 mm
+
+
+def command_name(command: int) -> str:
+    entry = mavlink.enums["MAV_CMD"].get(command)
+    return entry.name if entry is not None else str(command)
+
+
+def phase_runs(path: FlightPath) -> list[tuple[str, np.ndarray]]:
+    """Contiguous runs of one phase as (phase value, xy array); runs share their seam point."""
+    runs: list[tuple[str, list[tuple[float, float]]]] = []
+    prev = None
+    for p in path.points:
+        if not runs or p.phase.value != runs[-1][0]:
+            start = [prev] if prev is not None else []
+            runs.append((p.phase.value, start))
+        runs[-1][1].append((p.x_m, p.y_m))
+        prev = (p.x_m, p.y_m)
+    return [(phase, np.asarray(xy, dtype=float)) for phase, xy in runs if len(xy) >= 2]
+
+
+def geojson_dict(
+    site: LocalScenario,
+    grid: Grid | None,
+    route: CellRoute | None,
+    path: FlightPath | None,
+    missions: Sequence[Mission] = (),
+) -> dict:
+    frame = site.frame
+
+    def lonlat(xy) -> list[list[float]]:
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        lat, lon = frame.to_geodetic(xy[:, 0], xy[:, 1])
+        lat, lon = np.atleast_1d(lat), np.atleast_1d(lon)
+        return [
+            [round(float(a), _DECIMALS), round(float(b), _DECIMALS)]
+            for a, b in zip(lon, lat, strict=True)
+        ]
+
+    def polygon(poly: Polygon) -> dict:
+        poly = orient(poly, 1.0)
+        rings = [lonlat(poly.exterior.coords)] + [lonlat(r.coords) for r in poly.interiors]
+        return {"type": "Polygon", "coordinates": rings}
+
+    def area_geom(geom) -> dict:
+        if geom.geom_type == "Polygon":
+            return polygon(geom)
+        parts = [polygon(g)["coordinates"] for g in geom.geoms if g.geom_type == "Polygon"]
+        return {"type": "MultiPolygon", "coordinates": parts}
+
+    def feature(geometry: dict, **props) -> dict:
+        return {"type": "Feature", "geometry": geometry, "properties": props}
+
+    features = [feature(area_geom(site.area), kind="area", name=site.scenario.name)]
+    for z in site.zones:
+        kind_of = type(z.source).__name__
+        features.append(feature(area_geom(z.shape), kind="zone", name=z.name, shape=kind_of))
+        features.append(
+            feature(
+                area_geom(z.keep_out),
+                kind="keep_out",
+                name=z.name,
+                margin_m=float(z.source.margin_m),
+            )
+        )
+    if grid is not None:
+        s = grid.cell_size_m
+        for ix in range(grid.nx):
+            for iy in range(grid.ny):
+                x0 = grid.origin_x_m + ix * s
+                y0 = grid.origin_y_m + iy * s
+                cell = box(x0, y0, x0 + s, y0 + s)
+                searchable = bool(grid.searchable[ix, iy])
+                if not searchable and not cell.intersects(site.area):
+                    continue
+                features.append(
+                    feature(
+                        polygon(cell),
+                        kind="cell",
+                        ix=ix,
+                        iy=iy,
+                        searchable=searchable,
+                        area_m2=float(grid.cell_area_m2[ix, iy]),
+                    )
+                )
+    if grid is not None and route is not None and len(route.cells) >= 1:
+        centres = [grid.center(c) for c in route.cells]
+        coords = lonlat(centres)
+        geom = (
+            {"type": "LineString", "coordinates": coords}
+            if len(coords) >= 2
+            else {"type": "Point", "coordinates": coords[0]}
+        )
+        features.append(feature(geom, kind="route", method=route.method, cells=len(route.cells)))
+    if path is not None:
+        for phase, xy in phase_runs(path):
+            length = float(LineString(xy).length)
+            features.append(
+                feature(
+                    {"type": "LineString", "coordinates": lonlat(xy)},
+                    kind="path",
+                    phase=phase,
+                    length_m=length,
+                )
+            )
+    for k, m in enumerate(missions, start=1):
+        features.append(
+            feature(
+                {
+                    "type": "Point",
+                    "coordinates": [
+                        round(m.home.lon_deg, _DECIMALS),
+                        round(m.home.lat_deg, _DECIMALS),
+                        float(m.home_alt_m),
+                    ],
+                },
+                kind="home",
+                mission=k,
+                seq=0,
+            )
+        )
+        for seq, item in enumerate(m.items, start=1):
+            if not has_position(item):
+                continue
+            features.append(
+                feature(
+                    {
+                        "type": "Point",
+                        "coordinates": [
+                            round(item.lon_deg, _DECIMALS),
+                            round(item.lat_deg, _DECIMALS),
+                            float(item.alt_m),
+                        ],
+                    },
+                    kind="waypoint",
+                    mission=k,
+                    seq=seq,
+                    command=int(item.command),
+                    command_name=command_name(item.command),
+                    frame=int(item.frame),
+                    alt_m=float(item.alt_m),
+                )
+            )
+    return {"type": "FeatureCollection", "features": features}
+
+
+def write_geojson(
+    path: str | os.PathLike,
+    site: LocalScenario,
+    grid: Grid | None,
+    route: CellRoute | None,
+    flight_path: FlightPath | None,
+    missions: Sequence[Mission] = (),
+) -> Path:
+    doc = geojson_dict(site, grid, route, flight_path, missions)
+    return write_text_atomic(path, json.dumps(doc, allow_nan=False, indent=1) + "\n")

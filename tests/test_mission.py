@@ -1,0 +1,357 @@
+"""Mission items, fence, limits and splitting (sarmission.mission).
+
+``make_site`` / ``make_path`` are shared with the writer tests: a scenario in
+the Gulf of Lion, built by hand in local metres (no scenario loader needed).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pymavlink import mavutil
+from shapely import affinity
+from shapely.geometry import LineString, Point, Polygon, box
+
+from sarmission.errors import PlanningError
+from sarmission.frame import local_frame
+from sarmission.mission import (
+    build_fence,
+    build_missions,
+    fence_item_count,
+    flight_time_s,
+    has_position,
+    mission_stats,
+)
+from sarmission.types import (
+    Aircraft,
+    CircleZone,
+    FenceCircle,
+    FencePolygon,
+    FlightPath,
+    Landing,
+    LatLon,
+    LocalScenario,
+    LocalZone,
+    MissionSettings,
+    PathPoint,
+    Phase,
+    PolygonZone,
+    RectangleZone,
+    Scenario,
+)
+
+M = mavutil.mavlink
+ORIGIN = LatLon(43.0, 4.5)
+
+
+def make_site(
+    *,
+    landing: Landing = Landing.LAND,
+    max_items: int = 655,
+    max_fence_items: int = 84,
+    split: bool = False,
+    endurance_s: float | None = None,
+    zones: bool = True,
+) -> LocalScenario:
+    frame = local_frame(ORIGIN)
+    area_xy = [(-10000.0, -5000.0), (10000.0, -5000.0), (10000.0, 5000.0), (-10000.0, 5000.0)]
+    airport_xy = (-15000.0, 0.0)
+    local_zones: list[LocalZone] = []
+    if zones:
+        c = CircleZone("wind farm", frame.latlon(5000.0, 2000.0), radius_m=800.0, margin_m=200.0)
+        circle = Point(5000.0, 2000.0).buffer(800.0)
+        local_zones.append(LocalZone("wind farm", c, circle, circle.buffer(200.0)))
+        rect = affinity.rotate(box(-1500.0, -300.0, 1500.0, 300.0), 30.0, origin=(0, 0))
+        rect = affinity.translate(rect, -4000.0, -2000.0)
+        r = RectangleZone(
+            "firing range", frame.latlon(-4000.0, -2000.0), 3000.0, 600.0, 30.0, 150.0
+        )
+        # Like scenario.outer_buffer: fillet chords pushed out beyond the margin.
+        keep = rect.buffer(150.0 / math.cos(math.pi / 32), quad_segs=8)
+        local_zones.append(LocalZone("firing range", r, rect, keep))
+        tri_xy = [(0.0, -4000.0), (2000.0, -4500.0), (1000.0, -2500.0)]
+        tri = Polygon(tri_xy)
+        pz = PolygonZone("reserve", tuple(frame.latlon(x, y) for x, y in tri_xy), margin_m=0.0)
+        local_zones.append(LocalZone("reserve", pz, tri, tri))
+    scenario = Scenario(
+        name="gulf of lion",
+        area=tuple(frame.latlon(x, y) for x, y in area_xy),
+        airport=frame.latlon(*airport_xy),
+        zones=tuple(z.source for z in local_zones),
+        aircraft=Aircraft(
+            sensor_radius_m=500.0,
+            min_turn_radius_m=300.0,
+            search_speed_mps=30.0,
+            transit_speed_mps=45.0,
+            search_altitude_m=300.0,
+            transit_altitude_m=600.0,
+            endurance_s=endurance_s,
+        ),
+        mission=MissionSettings(
+            landing=landing, max_items=max_items, max_fence_items=max_fence_items, split=split
+        ),
+    )
+    return LocalScenario(
+        scenario=scenario,
+        frame=frame,
+        area=Polygon(area_xy),
+        airport_xy=airport_xy,
+        zones=tuple(local_zones),
+    )
+
+
+def make_path(site: LocalScenario, rows: int = 4, per_row: int = 10) -> FlightPath:
+    """Airport -> two transit points -> a lawnmower of rows x per_row -> one transit point -> airport."""
+    ax, ay = site.airport_xy
+    pts = [PathPoint(ax, ay, Phase.TRANSIT_OUT), PathPoint(-12500.0, 1000.0, Phase.TRANSIT_OUT)]
+    pts.append(PathPoint(-11000.0, 3000.0, Phase.TRANSIT_OUT))
+    for r in range(rows):
+        y = 4500.0 - r * (9000.0 / max(rows - 1, 1))
+        xs = [-9500.0 + k * (19000.0 / max(per_row - 1, 1)) for k in range(per_row)]
+        if r % 2:
+            xs.reverse()
+        # Like a real path, no search point inside a keep-out.
+        pts += [PathPoint(x, y, Phase.SEARCH) for x in xs if not _in_keep_out(site, x, y)]
+    pts.append(PathPoint(-12000.0, -2000.0, Phase.TRANSIT_HOME))
+    pts.append(PathPoint(ax, ay, Phase.TRANSIT_HOME))
+    return FlightPath(tuple(pts), min_turn_radius_m=300.0)
+
+
+def _in_keep_out(site: LocalScenario, x: float, y: float) -> bool:
+    return any(z.keep_out.buffer(5.0).contains(Point(x, y)) for z in site.zones)
+
+
+def commands(mission) -> list[int]:
+    return [i.command for i in mission.items]
+
+
+# --------------------------------------------------------------------------
+
+
+def test_item_sequence_land():
+    site = make_site()
+    path = make_path(site)
+    [mission] = build_missions(site, path)
+    cmds = commands(mission)
+    ac = site.scenario.aircraft
+    assert cmds[0] == M.MAV_CMD_NAV_TAKEOFF
+    assert cmds[1] == M.MAV_CMD_DO_CHANGE_SPEED and mission.items[1].param2 == ac.transit_speed_mps
+    assert cmds[-2:] == [M.MAV_CMD_DO_LAND_START, M.MAV_CMD_NAV_LAND]
+    takeoff = mission.items[0]
+    assert takeoff.param1 == site.scenario.mission.takeoff_pitch_deg
+    assert takeoff.alt_m == site.scenario.mission.takeoff_altitude_m
+    assert (takeoff.lat_deg, takeoff.lon_deg) == (
+        site.scenario.airport.lat_deg,
+        site.scenario.airport.lon_deg,
+    )
+    land = mission.items[-1]
+    assert (land.lat_deg, land.lon_deg, land.alt_m) == (
+        site.scenario.airport.lat_deg,
+        site.scenario.airport.lon_deg,
+        0.0,
+    )
+    # Waypoints: every path point but the airport ends, in order.
+    wps = [i for i in mission.items if i.command == M.MAV_CMD_NAV_WAYPOINT]
+    inner = path.points[1:-1]
+    assert len(wps) == len(inner)
+    for wp, p in zip(wps, inner, strict=True):
+        ll = site.frame.latlon(p.x_m, p.y_m)
+        assert wp.lat_deg == pytest.approx(ll.lat_deg, abs=1e-12)
+        assert wp.lon_deg == pytest.approx(ll.lon_deg, abs=1e-12)
+        want = ac.search_altitude_m if p.phase == Phase.SEARCH else ac.transit_altitude_m
+        assert wp.alt_m == want
+    # Speeds: transit, search after the first search waypoint, transit after the last.
+    speeds = [
+        (k, i.param2) for k, i in enumerate(mission.items) if i.command == M.MAV_CMD_DO_CHANGE_SPEED
+    ]
+    assert [s for _, s in speeds] == [
+        ac.transit_speed_mps,
+        ac.search_speed_mps,
+        ac.transit_speed_mps,
+    ]
+    first_search = next(k for k, i in enumerate(mission.items) if i.alt_m == ac.search_altitude_m)
+    assert speeds[1][0] == first_search + 1
+    last_search = max(
+        k
+        for k, i in enumerate(mission.items)
+        if i.command == M.MAV_CMD_NAV_WAYPOINT and i.alt_m == ac.search_altitude_m
+    )
+    assert speeds[2][0] == last_search + 1
+    for s in mission.items:
+        if s.command == M.MAV_CMD_DO_CHANGE_SPEED:
+            assert (s.param1, s.param3) == (0, -1)
+
+
+def test_item_sequence_rtl():
+    site = make_site(landing=Landing.RTL)
+    [mission] = build_missions(site, make_path(site))
+    cmds = commands(mission)
+    assert cmds[-1] == M.MAV_CMD_NAV_RETURN_TO_LAUNCH
+    assert M.MAV_CMD_NAV_LAND not in cmds and M.MAV_CMD_DO_LAND_START not in cmds
+
+
+def test_frames_follow_qgc():
+    site = make_site()
+    [mission] = build_missions(site, make_path(site))
+    for item in mission.items:
+        if has_position(item):
+            assert item.frame == M.MAV_FRAME_GLOBAL_RELATIVE_ALT
+        else:
+            assert item.frame == M.MAV_FRAME_MISSION
+    [rtl] = build_missions(make_site(landing=Landing.RTL), make_path(site))
+    assert rtl.items[-1].frame == M.MAV_FRAME_MISSION
+
+
+def test_fence_from_zones():
+    site = make_site()
+    fence = build_fence(site)
+    circles = [f for f in fence if isinstance(f, FenceCircle)]
+    polys = [f for f in fence if isinstance(f, FencePolygon)]
+    assert len(circles) == 1 and circles[0].radius_m == 1000.0 and not circles[0].inclusion
+    assert len(polys) == 2 and not any(p.inclusion for p in polys)
+    # The mitred rectangle keeps 4 vertices and covers the rounded keep-out.
+    rect_zone = site.zones[1]
+    rect_poly = Polygon([site.frame.point(v) for v in polys[0].vertices])
+    assert len(polys[0].vertices) == 4
+    assert rect_poly.buffer(0.01).covers(rect_zone.keep_out)
+    assert len(polys[1].vertices) == 3
+    assert fence_item_count(fence) == 4 + 3 + 1
+
+
+def test_fence_limit():
+    site = make_site(max_fence_items=7)
+    with pytest.raises(PlanningError, match="max_fence_items = 7"):
+        build_missions(site, make_path(site))
+
+
+def test_item_limit_refused_with_fixes():
+    site = make_site(max_items=50)
+    path = make_path(site, rows=6, per_row=10)
+    with pytest.raises(PlanningError) as err:
+        build_missions(site, path)
+    text = str(err.value)
+    [big] = build_missions(make_site(), path)
+    assert f"{1 + len(big.items)} items" in text
+    for fix in ("max_items", "split = true", "sensor radius"):
+        assert fix in text
+
+
+@pytest.mark.parametrize("landing", [Landing.LAND, Landing.RTL])
+def test_split_missions(landing):
+    site = make_site(max_items=30, split=True, landing=landing)
+    path = make_path(site, rows=6, per_row=10)
+    missions = build_missions(site, path)
+    assert len(missions) > 1
+    search_alt = site.scenario.aircraft.search_altitude_m
+    flown = []
+    for m in missions:
+        assert 1 + len(m.items) <= 30
+        assert m.items[0].command == M.MAV_CMD_NAV_TAKEOFF
+        end = (
+            [M.MAV_CMD_NAV_RETURN_TO_LAUNCH]
+            if landing == Landing.RTL
+            else [M.MAV_CMD_DO_LAND_START, M.MAV_CMD_NAV_LAND]
+        )
+        assert commands(m)[-len(end) :] == end
+        assert m.fence == missions[0].fence
+        flown += [
+            (round(i.lat_deg, 9), round(i.lon_deg, 9))
+            for i in m.items
+            if i.command == M.MAV_CMD_NAV_WAYPOINT and i.alt_m == search_alt
+        ]
+    # Every search point is flown; sorties share only their seam points.
+    want = [site.frame.latlon(p.x_m, p.y_m) for p in path.points if p.phase == Phase.SEARCH]
+    want = [(round(p.lat_deg, 9), round(p.lon_deg, 9)) for p in want]
+    assert set(flown) == set(want)
+    assert len(flown) == len(want) + len(missions) - 1
+
+
+def test_split_transit_avoids_zones():
+    site = make_site(max_items=30, split=True)
+    missions = build_missions(site, make_path(site, rows=6, per_row=10))
+    assert len(missions) >= 3
+    search_alt = site.scenario.aircraft.search_altitude_m
+    for m in missions:
+        pos = [i for i in m.items if has_position(i)]
+        xy = [site.frame.point(LatLon(i.lat_deg, i.lon_deg)) for i in pos]
+        searching = [k for k, i in enumerate(pos) if i.alt_m == search_alt]
+        transit_legs = list(range(searching[0])) + list(range(searching[-1], len(pos) - 1))
+        for k in transit_legs:
+            leg = LineString([xy[k], xy[k + 1]])
+            for z in site.zones:
+                assert leg.intersection(z.keep_out).length < 1.0, (m.name, k, z.name)
+
+
+def test_endurance_refused_naming_both_figures():
+    site0 = make_site()
+    path = make_path(site0)
+    t = flight_time_s(site0, path)
+    site = make_site(endurance_s=t * 0.8)
+    with pytest.raises(PlanningError) as err:
+        build_missions(site, path)
+    usable = t * 0.8 * 0.9
+    assert f"{t / 60:.1f} min" in str(err.value)
+    assert f"{usable / 60:.1f} min" in str(err.value)
+
+
+def test_endurance_split():
+    site0 = make_site()
+    path = make_path(site0, rows=6, per_row=10)
+    t = flight_time_s(site0, path)
+    site = make_site(endurance_s=t * 0.7, split=True)
+    missions = build_missions(site, path)
+    assert len(missions) >= 2
+    for m in missions:
+        assert mission_stats(m).flight_time_s <= t * 0.7 * 0.9 * 1.01
+
+
+def test_stats_count_what_was_built():
+    site = make_site()
+    path = make_path(site)
+    [m] = build_missions(site, path)
+    s = mission_stats(m)
+    assert s.item_count == 1 + len(m.items)
+    assert s.waypoint_count == len(path.points) - 2
+    assert s.speed_change_count == 3
+    assert s.fence_item_count == 8
+    # Geodesic distance from the items vs planar distance in the local frame.
+    assert s.distance_m == pytest.approx(path.length_m(), rel=2e-3)
+    assert s.flight_time_s == pytest.approx(flight_time_s(site, path), rel=2e-3)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    rows=st.integers(1, 8),
+    per_row=st.integers(2, 12),
+    max_items=st.integers(16, 80),
+    landing=st.sampled_from([Landing.LAND, Landing.RTL]),
+)
+def test_split_property(rows, per_row, max_items, landing):
+    site = make_site(max_items=max_items, split=True, landing=landing, zones=False)
+    path = make_path(site, rows=rows, per_row=per_row)
+    missions = build_missions(site, path)
+    n_search = sum(p.phase == Phase.SEARCH for p in path.points)
+    searched = 0
+    for m in missions:
+        assert 1 + len(m.items) <= max_items
+        assert m.items[0].command == M.MAV_CMD_NAV_TAKEOFF
+        assert m.items[-1].command in (M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+        searched += sum(
+            i.command == M.MAV_CMD_NAV_WAYPOINT
+            and i.alt_m == site.scenario.aircraft.search_altitude_m
+            for i in m.items
+        )
+        for i in m.items:
+            assert all(math.isfinite(v) or math.isnan(v) for v in (i.param1, i.param4))
+    assert searched == n_search + len(missions) - 1
+
+
+def test_mission_is_frozen_value():
+    site = make_site()
+    [m] = build_missions(site, make_path(site))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.name = "x"  # type: ignore[misc]

@@ -24,8 +24,9 @@ Frames follow what QGroundControl writes: MAV_FRAME_GLOBAL_RELATIVE_ALT for
 the items with a position (take-off, waypoints, land), MAV_FRAME_MISSION for
 the items without one (DO_CHANGE_SPEED and DO_LAND_START as QGC's SpeedSection
 and LandingComplexItem write them, and NAV_RETURN_TO_LAUNCH, which QGC gives
-MAV_FRAME_MISSION because it specifies no coordinate). Yaw params are NaN
-("no preference", the MAVLink convention); writers turn NaN into null.
+MAV_FRAME_MISSION because it specifies no coordinate). Yaw params are 0, as
+Mission Planner writes them: a fixed-wing autopilot ignores them, and a NaN
+(MAVLink's "no preference") is text that not every ground station parses.
 
 Item limits (home included, as the autopilot counts them):
 
@@ -262,7 +263,7 @@ def _items(site: LocalScenario, points: Sequence[PathPoint]) -> list[MissionItem
     settings = scenario.mission
     airport = scenario.airport
     ax, ay = site.airport_xy
-    nan = math.nan
+    nan = 0.0  # yaw param: ignored by fixed-wing autopilots (see the module docstring)
 
     pts = list(points)
     if pts and math.hypot(pts[0].x_m - ax, pts[0].y_m - ay) <= _AT_AIRPORT_M:

@@ -18,6 +18,7 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
+from sarmission.dubins import DubinsPath, Piece, Pose, dubins_paths
 from sarmission.errors import PlanningError
 
 XY = tuple[float, float]
@@ -137,3 +138,218 @@ class TransitGraph:
     def distance_m(self, a: XY, b: XY) -> float:
         path = self.shortest_path(a, b)
         return float(LineString(path).length) if len(path) > 1 else 0.0
+
+
+# --------------------------------------------------------------------------
+# Flyable transits: the shortest visibility path made flyable at a turn radius.
+
+
+def _arc_band(piece: Piece, inner_m: float) -> Polygon | LineString:
+    """The strip between an arc and its concentric copy ``inner_m`` closer to the
+    centre: where the polyline's chords and the aircraft's fillets may run."""
+    n = max(2, math.ceil(abs(piece.turn_rad) / math.radians(5.0)) + 1)
+    # the outer edge circumscribes the arc so the strip contains it
+    grow = 1.0 / math.cos(abs(piece.turn_rad) / (n - 1) / 2.0)
+    s = np.linspace(0.0, piece.length_m, n)
+    poses = [piece.pose_at(float(v)) for v in s]
+    sign = 1.0 if piece.kind == "L" else -1.0
+    h0 = piece.start.heading_rad
+    cx = piece.start.x_m - sign * piece.radius_m * math.sin(h0)
+    cy = piece.start.y_m + sign * piece.radius_m * math.cos(h0)
+    outer = [
+        (cx + (p.x_m - cx) * grow, cy + (p.y_m - cy) * grow) for p in poses
+    ]
+    if inner_m <= 0.0:
+        return LineString(outer)
+    k = max(0.0, 1.0 - inner_m / piece.radius_m)
+    inner = [(cx + (p.x_m - cx) * k, cy + (p.y_m - cy) * k) for p in poses]
+    return Polygon(outer + inner[::-1])
+
+
+class Airspace:
+    """The keep-out zones of one scenario and the flyability questions about them.
+
+    ``inner_margin_m`` is how far inside a planned arc the flown polyline may run
+    (chord sagitta, and the fillets the aircraft flies at the polyline's
+    corners); an arc is clear only if that whole strip is outside every keep-out.
+    """
+
+    def __init__(self, keep_outs: Sequence[Polygon], inner_margin_m: float = 0.0) -> None:
+        self.keep_outs = [p for p in keep_outs if not p.is_empty]
+        self.inner_margin_m = inner_margin_m
+        merged = unary_union(self.keep_outs)
+        self.union = None if merged.is_empty else merged
+        if self.union is not None:
+            shapely.prepare(self.union)
+        self._graphs: dict[float, TransitGraph] = {}
+
+    def graph(self, clearance_m: float) -> TransitGraph:
+        key = round(clearance_m, 6)
+        if key not in self._graphs:
+            self._graphs[key] = TransitGraph(self.keep_outs, clearance_m)
+        return self._graphs[key]
+
+    def contains(self, xy: XY) -> bool:
+        """True if ``xy`` is strictly inside a keep-out."""
+        return self.union is not None and bool(self.union.contains(Point(xy)))
+
+    def segment_clear(self, a: XY, b: XY) -> bool:
+        if self.union is None:
+            return True
+        if a == b:
+            return not self.contains(a)
+        line = LineString([a, b])
+        if not self.union.intersects(line):
+            return True
+        return bool(line.intersection(self.union).length < 1e-6)
+
+    def pieces_clear(self, pieces: Sequence[Piece]) -> bool:
+        """True if flying ``pieces`` (and the polyline drawn from them) stays out
+        of every keep-out interior."""
+        if self.union is None:
+            return True
+        geoms = []
+        for p in pieces:
+            if p.kind == "S":
+                e = p.end()
+                geoms.append(LineString([p.start.xy, e.xy]))
+            else:
+                geoms.append(_arc_band(p, self.inner_margin_m))
+        if not geoms:
+            return True
+        arr = np.asarray(geoms, dtype=object)
+        hits = shapely.intersects(arr, self.union)
+        for g, hit in zip(geoms, hits):
+            if not hit:
+                continue
+            if g.geom_type == "LineString":
+                if g.intersection(self.union).length >= 1e-6:
+                    return False
+            elif g.intersection(self.union).area > 1e-6:
+                return False
+        return True
+
+    def transit(
+        self,
+        start: Pose | XY,
+        end: Pose | XY,
+        radius_m: float,
+    ) -> list[Piece]:
+        """A curvature-bounded flight from ``start`` to ``end`` outside every keep-out.
+
+        A ``Pose`` fixes the heading; a bare ``(x, y)`` leaves it free (the
+        airport: take-off and landing direction are the mission stage's).
+        First the shortest Dubins path that is clear; otherwise the shortest
+        visibility path around the keep-outs grown by a clearance, flown through
+        its corners at the bisector heading with Dubins pieces between them, so
+        the arcs bulge away from the zone instead of cutting into it. Clearances
+        of r, r/2 and the inner margin are tried and the shortest flyable result
+        kept. Raises PlanningError when none is flyable.
+        """
+        a_xy = start.xy if isinstance(start, Pose) else (float(start[0]), float(start[1]))
+        b_xy = end.xy if isinstance(end, Pose) else (float(end[0]), float(end[1]))
+        for name, p in (("start", a_xy), ("end", b_xy)):
+            if self.contains(p):
+                raise PlanningError(
+                    f"transit {name} point ({p[0]:.0f}, {p[1]:.0f}) m lies inside a no-fly zone",
+                    "move the point or shrink the zone's margin",
+                )
+        direct = self.best_dubins(
+            _pose_options(start, b_xy), _pose_options(end, a_xy, arriving=True), radius_m
+        )
+        if direct is not None:
+            return direct.pieces()
+        best: list[Piece] | None = None
+        best_len = math.inf
+        growths = sorted(
+            {radius_m + self.inner_margin_m + 1.0, 0.5 * radius_m + self.inner_margin_m + 1.0,
+             self.inner_margin_m + 1.0}
+        )
+        last_error: PlanningError | None = None
+        for growth in growths:
+            try:
+                corners = self.graph(growth).shortest_path(a_xy, b_xy)
+            except PlanningError as exc:
+                last_error = exc
+                continue
+            pieces = self._through_corners(start, end, corners, radius_m)
+            if pieces is None:
+                continue
+            length = sum(p.length_m for p in pieces)
+            if length < best_len:
+                best, best_len = pieces, length
+        if best is None:
+            if last_error is not None and self._unreachable(a_xy, b_xy):
+                raise last_error
+            raise PlanningError(
+                f"no flyable transit at turn radius {radius_m:.0f} m from "
+                f"({a_xy[0]:.0f}, {a_xy[1]:.0f}) to ({b_xy[0]:.0f}, {b_xy[1]:.0f}) m",
+                "the no-fly zones leave too little room to turn; reduce the turn radius "
+                "or the zone margins",
+            )
+        return best
+
+    def _unreachable(self, a: XY, b: XY) -> bool:
+        try:
+            self.graph(self.inner_margin_m + 1.0).shortest_path(a, b)
+        except PlanningError:
+            return True
+        return False
+
+    def best_dubins(
+        self, starts: Sequence[Pose], ends: Sequence[Pose], radius_m: float
+    ) -> DubinsPath | None:
+        """The shortest clear Dubins path from any of ``starts`` to any of ``ends``."""
+        best: DubinsPath | None = None
+        for s in starts:
+            for e in ends:
+                for path in dubins_paths(s, e, radius_m):
+                    if best is not None and path.length_m >= best.length_m:
+                        break
+                    if self.pieces_clear(path.pieces()):
+                        best = path
+                        break
+        return best
+
+    def _through_corners(
+        self, start: Pose | XY, end: Pose | XY, corners: list[XY], radius_m: float
+    ) -> list[Piece] | None:
+        pts = [np.asarray(c, dtype=float) for c in corners]
+        poses: list[Pose] = []
+        for i in range(1, len(pts) - 1):
+            u = pts[i] - pts[i - 1]
+            v = pts[i + 1] - pts[i]
+            u = u / (np.hypot(*u) or 1.0)
+            v = v / (np.hypot(*v) or 1.0)
+            w = u + v
+            h = math.atan2(w[1], w[0]) if np.hypot(*w) > 1e-12 else math.atan2(v[1], v[0])
+            poses.append(Pose(float(pts[i][0]), float(pts[i][1]), h))
+        if isinstance(start, Pose):
+            first = [start]
+        else:
+            d = pts[1] - pts[0]
+            first = [Pose(float(pts[0][0]), float(pts[0][1]), math.atan2(d[1], d[0]))]
+        if isinstance(end, Pose):
+            last = [end]
+        else:
+            d = pts[-1] - pts[-2]
+            last = [Pose(float(pts[-1][0]), float(pts[-1][1]), math.atan2(d[1], d[0]))]
+        chain = first + poses + last
+        pieces: list[Piece] = []
+        for a, b in zip(chain[:-1], chain[1:]):
+            path = self.best_dubins([a], [b], radius_m)
+            if path is None:
+                return None
+            pieces.extend(path.pieces())
+        return pieces
+
+
+def _pose_options(p: Pose | XY, other: XY, arriving: bool = False) -> list[Pose]:
+    """``p`` itself if it is a pose, else ``p`` with a choice of headings: straight
+    to (or, arriving, straight from) ``other``, then every 22.5 degrees."""
+    if isinstance(p, Pose):
+        return [p]
+    x, y = float(p[0]), float(p[1])
+    dx, dy = (x - other[0], y - other[1]) if arriving else (other[0] - x, other[1] - y)
+    h0 = math.atan2(dy, dx) if (dx or dy) else 0.0
+    return [Pose(x, y, h0 + k * math.pi / 8.0) for k in range(16)]

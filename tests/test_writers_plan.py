@@ -189,7 +189,15 @@ def test_plan_structure():
         assert circle["inclusion"] is False and circle["version"] == 1
         assert set(circle["circle"]) == {"center", "radius"}
     assert doc["rallyPoints"] == {"points": [], "version": 2}
-    assert plan_json(mission)["mission"]["items"][0]["params"][3] is None  # yaw NaN -> null
+    assert (
+        plan_json(mission)["mission"]["items"][0]["params"][3] == 0.0
+    )  # yaw, as Mission Planner writes it
+    nan_yaw = dataclasses.replace(
+        mission, items=(dataclasses.replace(mission.items[0], param4=math.nan),)
+    )
+    assert (
+        plan_json(nan_yaw)["mission"]["items"][0]["params"][3] is None
+    )  # NaN -> null, never NaN text
 
 
 def test_px4_firmware_type():

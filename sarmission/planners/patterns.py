@@ -1,0 +1,282 @@
+"""The classic search patterns the paper compares against, and our best-of-lanes.
+
+* :class:`SquarePattern` ("square", the paper's Figure 13): a square spiral that
+  starts at the corner of the area nearest the airport and winds inward.
+* :class:`TrapezoidalPattern` ("trapezoidal", Figure 12): parallel tracks
+  (boustrophedon) along the area's longer side from the corner nearest the airport.
+* :class:`BestLanes` ("lanes", our own): every lane orientation, start corner and
+  lane order, each scored by :func:`sarmission.model.score_route`, best J kept.
+
+All work on the bounding box of the searchable cells; a cell that is not
+searchable (outside the area, inside a keep-out) is skipped, so the route jumps
+over a zone and resumes beyond it (the path stage flies the zone-free transit).
+Each route visits every searchable cell exactly once.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+from sarmission.errors import PlanningError
+from sarmission.types import Cell, CellRoute, Grid, LocalScenario
+
+LANE_ORDERS = ("boustrophedon", "snake", "racetrack")
+
+
+@dataclass(frozen=True)
+class _Box:
+    """Inclusive bounding box of the searchable cells, in cell indices."""
+
+    ix0: int
+    ix1: int
+    iy0: int
+    iy1: int
+
+    @property
+    def nx(self) -> int:
+        return self.ix1 - self.ix0 + 1
+
+    @property
+    def ny(self) -> int:
+        return self.iy1 - self.iy0 + 1
+
+
+@dataclass(frozen=True)
+class Corner:
+    """A start corner of the box: ``east``/``north`` say which side it lies on."""
+
+    east: bool
+    north: bool
+
+    def label(self) -> str:
+        return ("N" if self.north else "S") + ("E" if self.east else "W")
+
+
+ALL_CORNERS = tuple(Corner(e, n) for n in (False, True) for e in (False, True))
+
+
+def _box(grid: Grid) -> _Box:
+    cells = grid.searchable_cells()
+    if not cells:
+        raise PlanningError(
+            "the grid has no searchable cell",
+            "check that the search area lies outside the no-fly zones and is reachable",
+        )
+    xs = [c[0] for c in cells]
+    ys = [c[1] for c in cells]
+    return _Box(min(xs), max(xs), min(ys), max(ys))
+
+
+def _corner_cell(box: _Box, corner: Corner) -> Cell:
+    return (box.ix1 if corner.east else box.ix0, box.iy1 if corner.north else box.iy0)
+
+
+def nearest_corner(site: LocalScenario, grid: Grid) -> Corner:
+    """The corner of the searchable cells' box whose corner cell centre is nearest the airport."""
+    box = _box(grid)
+    return min(
+        ALL_CORNERS, key=lambda c: math.dist(grid.center(_corner_cell(box, c)), site.airport_xy)
+    )
+
+
+def _to_cell(box: _Box, corner: Corner, along_x: bool, u: int, v: int) -> Cell:
+    """Map (u along the first leg / lane, v across it) from ``corner`` to a cell."""
+    du, dv = (u, v) if along_x else (v, u)
+    ix = box.ix1 - du if corner.east else box.ix0 + du
+    iy = box.iy1 - dv if corner.north else box.iy0 + dv
+    return (ix, iy)
+
+
+def _searchable_only(grid: Grid, cells: Iterator[Cell]) -> tuple[Cell, ...]:
+    return tuple(c for c in cells if grid.is_searchable(c))
+
+
+# --------------------------------------------------------------------------
+# Square spiral.
+
+
+def _spiral_uv(n_u: int, n_v: int) -> Iterator[tuple[int, int]]:
+    """Inward rectangular spiral over n_u x n_v from (0, 0), first leg along +u."""
+    top, bottom, left, right = 0, n_v - 1, 0, n_u - 1
+    while top <= bottom and left <= right:
+        for u in range(left, right + 1):
+            yield u, top
+        top += 1
+        for v in range(top, bottom + 1):
+            yield right, v
+        right -= 1
+        if top <= bottom:
+            for u in range(right, left - 1, -1):
+                yield u, bottom
+            bottom -= 1
+        if left <= right:
+            for v in range(bottom, top - 1, -1):
+                yield left, v
+            left += 1
+
+
+def spiral_route(grid: Grid, corner: Corner, along_x: bool) -> tuple[Cell, ...]:
+    """Searchable cells in inward-spiral order from ``corner``, first leg along x if ``along_x``."""
+    box = _box(grid)
+    n_u, n_v = (box.nx, box.ny) if along_x else (box.ny, box.nx)
+    return _searchable_only(
+        grid, (_to_cell(box, corner, along_x, u, v) for u, v in _spiral_uv(n_u, n_v))
+    )
+
+
+class SquarePattern:
+    """The classic square search route (the paper's Figure 13).
+
+    Variant: a square spiral that starts at the corner of the area nearest the
+    airport, first leg along the area's longer side, and winds inward, each ring
+    one lane (2 r_s) inside the last. The IAMSAR expanding square is the other
+    textbook pattern, but it is made for a datum (a last known position) and
+    grows a square around it: on a rectangular area it runs out of area on the
+    short side first and must be clipped. The inward spiral covers a rectangle
+    exactly, starts searching where the aircraft arrives rather than after a
+    deadhead to the centre, and its straight legs shrink ring by ring as in the
+    paper's figure. Cells that are not searchable are skipped: the spiral
+    resumes at the next searchable cell of its ring, beyond the zone.
+    """
+
+    name = "square"
+
+    def plan(self, site: LocalScenario, grid: Grid) -> CellRoute:
+        started = time.perf_counter()
+        box = _box(grid)
+        corner = nearest_corner(site, grid)
+        along_x = box.nx >= box.ny
+        cells = spiral_route(grid, corner, along_x)
+        return CellRoute(
+            method=self.name,
+            cells=cells,
+            plan_time_s=time.perf_counter() - started,
+            notes=f"inward spiral from the {corner.label()} corner, first leg along "
+            f"{'x' if along_x else 'y'}",
+        )
+
+
+# --------------------------------------------------------------------------
+# Parallel lanes.
+
+
+def _lane_order(n_lanes: int, order: str) -> list[int]:
+    """Indices of lanes (0 nearest the start corner) in the order they are flown.
+
+    ``boustrophedon``: 0, 1, 2, ...; ``snake`` (Fields2Cover's SnakeOrder): every
+    other lane out and the skipped ones back, so each turn spans two lanes;
+    ``racetrack``: 0, h, 1, h + 1, ... with h = ceil(n / 2), turns spanning about
+    half the area (for turn radii much larger than r_s).
+    """
+    if order == "boustrophedon":
+        return list(range(n_lanes))
+    if order == "snake":
+        return list(range(0, n_lanes, 2)) + list(range(n_lanes - 1 - (n_lanes % 2), 0, -2))
+    if order == "racetrack":
+        half = (n_lanes + 1) // 2
+        out: list[int] = []
+        for i in range(half):
+            out.append(i)
+            if i + half < n_lanes:
+                out.append(i + half)
+        return out
+    raise ValueError(f"unknown lane order {order!r}; use one of {LANE_ORDERS}")
+
+
+def lane_route(
+    grid: Grid, corner: Corner, along_x: bool, order: str = "boustrophedon"
+) -> tuple[Cell, ...]:
+    """Searchable cells lane by lane from ``corner``; lanes run along x if ``along_x``.
+
+    The first lane is flown away from the corner, each next non-empty lane in the
+    opposite direction of the one before. Unsearchable cells are skipped, so a
+    lane resumes beyond a zone.
+    """
+    box = _box(grid)
+    n_u, n_v = (box.nx, box.ny) if along_x else (box.ny, box.nx)
+    cells: list[Cell] = []
+    forward = True
+    for v in _lane_order(n_v, order):
+        us = range(n_u) if forward else range(n_u - 1, -1, -1)
+        lane = _searchable_only(grid, (_to_cell(box, corner, along_x, u, v) for u in us))
+        if lane:
+            cells.extend(lane)
+            forward = not forward
+    return tuple(cells)
+
+
+class TrapezoidalPattern:
+    """The classic parallel-track ("trapezoidal") route of the paper's Figure 12.
+
+    Straight lanes along the longer side of the searchable area (x on a tie),
+    spaced one cell (2 r_s) apart, starting at the corner nearest the airport and
+    alternating direction lane by lane. A lane cut by a zone resumes beyond it.
+    """
+
+    name = "trapezoidal"
+
+    def plan(self, site: LocalScenario, grid: Grid) -> CellRoute:
+        started = time.perf_counter()
+        box = _box(grid)
+        corner = nearest_corner(site, grid)
+        along_x = box.nx >= box.ny
+        cells = lane_route(grid, corner, along_x)
+        return CellRoute(
+            method=self.name,
+            cells=cells,
+            plan_time_s=time.perf_counter() - started,
+            notes=f"lanes along {'x' if along_x else 'y'} from the {corner.label()} corner",
+        )
+
+
+def lane_candidates(
+    grid: Grid, orders: tuple[str, ...] = LANE_ORDERS
+) -> Iterator[tuple[str, tuple[Cell, ...]]]:
+    """Every (description, route) over both orientations, four corners and ``orders``."""
+    seen: set[tuple[Cell, ...]] = set()
+    for along_x in (True, False):
+        for corner in ALL_CORNERS:
+            for order in orders:
+                cells = lane_route(grid, corner, along_x, order)
+                if cells in seen:
+                    continue
+                seen.add(cells)
+                yield (
+                    f"{order} lanes along {'x' if along_x else 'y'} from {corner.label()}",
+                    cells,
+                )
+
+
+class BestLanes:
+    """Our own: the best-J lane route over orientations, start corners and lane orders.
+
+    Each candidate of :func:`lane_candidates` is scored with
+    :func:`sarmission.model.score_route`; the lowest J wins (first found on a tie).
+    """
+
+    name = "lanes"
+
+    def __init__(self, orders: tuple[str, ...] = LANE_ORDERS) -> None:
+        self.orders = orders
+
+    def plan(self, site: LocalScenario, grid: Grid) -> CellRoute:
+        from sarmission.model import score_route
+
+        started = time.perf_counter()
+        best: tuple[float, str, tuple[Cell, ...]] | None = None
+        count = 0
+        for label, cells in lane_candidates(grid, self.orders):
+            count += 1
+            j = score_route(site, grid, CellRoute(self.name, cells)).J
+            if best is None or j < best[0]:
+                best = (j, label, cells)
+        assert best is not None  # _box raised if the grid was empty
+        return CellRoute(
+            method=self.name,
+            cells=best[2],
+            plan_time_s=time.perf_counter() - started,
+            notes=f"{best[1]}; best of {count} lane routes, J={best[0]:.4f}",
+        )

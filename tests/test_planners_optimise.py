@@ -1,0 +1,206 @@
+"""The optimiser: never worse than its start, keeps every cell; the lower bound."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from itertools import pairwise
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_planners_patterns import holed_grids, make_grid, make_site
+
+from sarmission.grid import build_grid
+from sarmission.model import score_route
+from sarmission.planners import get_planner
+from sarmission.planners.optimise import (
+    LocalSearch,
+    _apply,
+    _candidates,
+    _Delta,
+    _with_every_cell,
+    lower_bound_J,
+    model_J,
+)
+from sarmission.planners.patterns import SquarePattern, TrapezoidalPattern
+from sarmission.scenario import load_scenario, localize
+from sarmission.types import CellRoute
+
+
+def length_km(site, grid, cells) -> float:
+    """Straight-line route length, airport to airport: a real objective with a known optimum."""
+    pts = [site.airport_xy] + [grid.center(c) for c in cells] + [site.airport_xy]
+    return sum(math.dist(a, b) for a, b in pairwise(pts)) / 1000.0
+
+
+@settings(max_examples=30, deadline=None)
+@given(holed_grids(), st.integers(0, 10))
+def test_moves_keep_the_cells_and_are_sorted_by_length_change(case, repeat_at):
+    grid, site = case
+    route = list(SquarePattern().plan(site, grid).cells)
+    route.insert(min(repeat_at, len(route)), route[0])  # a re-search visit to drop
+    xy = np.array([grid.center(c) for c in route])
+    moves = _candidates(route, xy, np.asarray(site.airport_xy), 10**9)
+    base = length_km(site, grid, route)
+    changes = []
+    for move in moves:
+        trial = _apply(route, move)
+        assert set(trial) == set(route)
+        assert len(trial) >= len(route) - 1
+        changes.append(length_km(site, grid, trial) - base)
+    assert all(b >= a - 1e-9 for a, b in pairwise(changes))
+
+
+def test_missing_cells_are_inserted():
+    grid = make_grid(np.ones((3, 3)))
+    route = _with_every_cell(grid, [(0, 0), (5, 5), (2, 2)])
+    assert Counter(route) == Counter(grid.searchable_cells())
+
+
+@settings(max_examples=20, deadline=None)
+@given(holed_grids())
+def test_local_search_on_length_never_worse_than_its_starts(case):
+    grid, site = case
+    search = LocalSearch(
+        time_budget_s=60.0,
+        max_evaluations=300,
+        starts=("square", "trapezoidal"),
+        objective=length_km,
+    )
+    route = search.plan(site, grid)
+    assert set(route.cells) == set(grid.searchable_cells())
+    start = min(
+        length_km(site, grid, p.plan(site, grid).cells)
+        for p in (SquarePattern(), TrapezoidalPattern())
+    )
+    assert length_km(site, grid, route.cells) <= start + 1e-9
+    assert "start" in route.notes and "reached" in route.notes
+
+
+def test_local_search_finds_the_shortest_order_on_a_holed_grid():
+    mask = np.ones((7, 6), dtype=bool)
+    mask[2:4, 2:4] = False
+    grid, site = make_grid(mask), make_site(7, 6, (-5000.0, -9000.0))
+    search = LocalSearch(
+        time_budget_s=60.0, max_evaluations=20_000, starts=("square",), objective=length_km
+    )
+    cells = search.plan(site, grid).cells
+    n = len(grid.searchable_cells())
+    nearest = sorted(math.dist(site.airport_xy, grid.center(c)) for c in grid.searchable_cells())
+    optimum = (nearest[0] + nearest[1] + (n - 1) * 2000.0) / 1000.0  # a Hamiltonian path exists
+    assert length_km(site, grid, cells) == pytest.approx(optimum)
+
+
+def test_deterministic_under_an_evaluation_cap():
+    mask = np.ones((6, 5), dtype=bool)
+    mask[1, 3] = False
+    grid, site = make_grid(mask), make_site(6, 5, (15000.0, -4000.0))
+
+    def run():
+        return LocalSearch(
+            time_budget_s=60.0, max_evaluations=2000, starts=("trapezoidal",), objective=length_km
+        ).plan(site, grid)
+
+    assert run().cells == run().cells
+
+
+def test_bad_budget_is_rejected():
+    with pytest.raises(ValueError):
+        LocalSearch(time_budget_s=0.0)
+
+
+def test_registered():
+    assert isinstance(get_planner("optimised"), LocalSearch)
+
+
+# --------------------------------------------------------------------------
+# With the model's J.
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+PLANNERS = ("square", "trapezoidal", "lanes", "classic-dp", "paper-dp")
+
+
+def model_score(site, grid, cells) -> float:
+    return score_route(site, grid, CellRoute("test", tuple(cells))).J
+
+
+@pytest.fixture(scope="module", params=["paper_section4.toml", "paper_no_zones.toml"])
+def paper_case(request):
+    site = localize(load_scenario(EXAMPLES / request.param))
+    return site, build_grid(site)
+
+
+@settings(max_examples=25, deadline=None)
+@given(holed_grids(), st.data())
+def test_delta_is_the_change_in_score_route_J(case, data):
+    grid, site = case
+    cells = grid.searchable_cells()
+    route = data.draw(st.permutations(cells))
+    delta = _Delta(site, grid)
+    delta.prepare(list(route))
+    xy = np.array([grid.center(c) for c in route])
+    moves = _candidates(list(route), xy, np.asarray(site.airport_xy), 10**9)
+    j0 = model_score(site, grid, route)
+    for row in data.draw(st.lists(st.sampled_from(list(moves)), max_size=20)) if len(moves) else []:
+        trial = _apply(list(route), row)
+        assert delta.delta(row) == pytest.approx(model_score(site, grid, trial) - j0, abs=1e-12)
+
+
+def test_delta_is_exact_around_zones(paper_case):
+    site, grid = paper_case
+    route = SquarePattern().plan(site, grid).cells
+    delta = _Delta(site, grid)
+    delta.prepare(list(route))
+    xy = np.array([grid.center(c) for c in route])
+    j0 = model_score(site, grid, route)
+    for row in _candidates(list(route), xy, np.asarray(site.airport_xy), 10**9):
+        trial = _apply(list(route), row)
+        assert delta.delta(row) == pytest.approx(model_score(site, grid, trial) - j0, abs=1e-12)
+
+
+@settings(max_examples=20, deadline=None)
+@given(holed_grids())
+def test_optimised_beats_its_starts_and_bound_is_below_every_planner(case):
+    grid, site = case
+    js = {
+        name: model_score(site, grid, get_planner(name).plan(site, grid).cells) for name in PLANNERS
+    }
+    route = LocalSearch(time_budget_s=60.0, max_evaluations=3000).plan(site, grid)
+    assert Counter(route.cells) == Counter(grid.searchable_cells())
+    js["optimised"] = model_score(site, grid, route.cells)
+    assert js["optimised"] <= min(js.values()) + 1e-12
+    assert f"reached J={js['optimised']:.4f}" in route.notes
+    bound = lower_bound_J(site, grid)
+    assert all(bound <= j + 1e-12 for j in js.values()), (bound, js)
+
+
+def test_paper_examples_optimised_is_best_and_bounded(paper_case):
+    site, grid = paper_case
+    js = {
+        name: model_score(site, grid, get_planner(name).plan(site, grid).cells) for name in PLANNERS
+    }
+    route = LocalSearch(time_budget_s=60.0, max_evaluations=20_000).plan(site, grid)
+    j = model_score(site, grid, route.cells)
+    assert j < min(js.values())
+    assert set(route.cells) == set(grid.searchable_cells())
+    bound = lower_bound_J(site, grid)
+    assert bound <= j
+    assert j - bound < 0.1 * j  # within 10 % of optimal
+
+
+def test_fast_and_whole_route_scoring_search_the_same_way(paper_case):
+    site, grid = paper_case
+    kwargs = dict(time_budget_s=60.0, max_evaluations=1500, starts=("square",))
+    fast = LocalSearch(**kwargs).plan(site, grid)
+    whole = LocalSearch(**kwargs, objective=lambda s, g, c: model_J(s, g, c)).plan(site, grid)
+    assert fast.cells == whole.cells
+
+
+def test_bound_for_a_single_cell():
+    grid = make_grid(np.array([[True]]))
+    site = make_site(1, 1, (-3000.0, 0.0))
+    j = model_score(site, grid, ((0, 0),))
+    assert lower_bound_J(site, grid) == pytest.approx(j)

@@ -26,8 +26,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="planner: paper-dp (default), classic-dp, square, trapezoidal, lanes, optimised; "
         "'all' or a comma-separated list compares several",
     )
-    p.add_argument("--out", metavar="DIR", help="write the files here (one sub-folder per method when several)")
-    p.add_argument("--json", action="store_true", help="print the comparison as a JSON list instead of a table")
+    p.add_argument(
+        "--out", metavar="DIR", help="write the files here (one sub-folder per method when several)"
+    )
+    p.add_argument(
+        "--json", action="store_true", help="print the comparison as a JSON list instead of a table"
+    )
     p.set_defaults(func=run)
 
 
@@ -43,8 +47,10 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(rows, indent=2, allow_nan=False))
     else:
         site = plan.site
-        print(f"{site.scenario.name}: {plan.grid.nx} x {plan.grid.ny} cells of "
-              f"{plan.grid.cell_size_m / 1000:g} km, {int(plan.grid.searchable.sum())} searchable")
+        print(
+            f"{site.scenario.name}: {plan.grid.nx} x {plan.grid.ny} cells of "
+            f"{plan.grid.cell_size_m / 1000:g} km, {int(plan.grid.searchable.sum())} searchable"
+        )
         print(format_table(rows))
         best = plan.best()
         print(f"best J: {best.method} ({best.score.J:.4f})")

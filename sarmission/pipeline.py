@@ -65,8 +65,10 @@ def path_flight_time_s(site: LocalScenario, path: FlightPath) -> float:
     aircraft = site.scenario.aircraft
     xy = path.xy()
     total = 0.0
-    for a, b, pa in zip(xy[:-1], xy[1:], path.points[:-1]):
-        speed = aircraft.search_speed_mps if pa.phase is Phase.SEARCH else aircraft.transit_speed_mps
+    for a, b, pa in zip(xy[:-1], xy[1:], path.points[:-1], strict=True):
+        speed = (
+            aircraft.search_speed_mps if pa.phase is Phase.SEARCH else aircraft.transit_speed_mps
+        )
         total += math.dist(a, b) / speed
     return total
 
@@ -79,9 +81,7 @@ def plan_site(site: LocalScenario, methods: list[str]) -> PlanResult:
         started = time.perf_counter()
         route = planner.plan(site, grid)
         if not route.plan_time_s:
-            route = CellRoute(
-                route.method, route.cells, time.perf_counter() - started, route.notes
-            )
+            route = CellRoute(route.method, route.cells, time.perf_counter() - started, route.notes)
         score = score_route(site, grid, route)
         path = build_path(site, grid, route)
         results.append(
@@ -160,7 +160,10 @@ def format_table(rows: list[dict]) -> str:
     lines = []
     for n, c in enumerate(cells):
         lines.append(
-            "  ".join(v.ljust(w) if i == 0 else v.rjust(w) for i, (v, w) in enumerate(zip(c, widths)))
+            "  ".join(
+                v.ljust(w) if i == 0 else v.rjust(w)
+                for i, (v, w) in enumerate(zip(c, widths, strict=True))
+            )
         )
         if n == 0:
             lines.append("  ".join("-" * w for w in widths))

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import TYPE_CHECKING, Protocol, Union
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from shapely.geometry import Polygon
@@ -58,7 +58,7 @@ class PolygonZone:
     margin_m: float = 0.0
 
 
-Zone = Union[CircleZone, RectangleZone, PolygonZone]
+Zone = CircleZone | RectangleZone | PolygonZone
 
 
 @dataclass(frozen=True)
@@ -132,7 +132,7 @@ class LocalZone:
 @dataclass(frozen=True, eq=False)
 class LocalScenario:
     scenario: Scenario
-    frame: "LocalFrame"
+    frame: LocalFrame
     area: Polygon
     airport_xy: tuple[float, float]
     zones: tuple[LocalZone, ...]
@@ -185,7 +185,7 @@ class Grid:
         return out
 
     def searchable_cells(self) -> list[Cell]:
-        return [(int(i), int(j)) for i, j in zip(*np.nonzero(self.searchable))]
+        return [(int(i), int(j)) for i, j in zip(*np.nonzero(self.searchable), strict=True)]
 
 
 @dataclass(frozen=True)

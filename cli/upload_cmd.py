@@ -1,0 +1,129 @@
+"""``sarmission upload MISSION --connect URL``: send a mission, read it back, compare."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from sarmission.errors import ScenarioError
+from sarmission.link import DEFAULT_CONNECT_URL, check_url, upload
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "upload",
+        help="upload a mission to SITL or a vehicle and verify it",
+        description=(
+            "Upload MISSION (a .plan, a .waypoints, or a scenario .toml planned on the spot) "
+            "through MAVSDK: mission items, then the no-fly zones as a geofence. The mission "
+            "and the fence are then downloaded again and compared item by item; the exit "
+            "code is 0 only if the vehicle holds exactly what was sent."
+        ),
+        epilog=(
+            "URLs: udpin://127.0.0.1:14540 (PX4 SITL; udpin://0.0.0.0:14540 to accept other "
+            "hosts), tcpout://127.0.0.1:5760 or udpin://0.0.0.0:14550 (ArduPilot SITL), "
+            "serial:///dev/ttyUSB0:57600 (telemetry radio). See docs/sitl.md."
+        ),
+    )
+    p.add_argument("mission", metavar="MISSION", help=".plan, .waypoints or scenario .toml")
+    p.add_argument(
+        "--connect",
+        metavar="URL",
+        default=DEFAULT_CONNECT_URL,
+        help=f"MAVSDK connection URL (default {DEFAULT_CONNECT_URL}, where `sarmission vehicle` "
+        "and PX4 SITL send)",
+    )
+    p.add_argument(
+        "--timeout",
+        metavar="S",
+        type=float,
+        default=10.0,
+        help="seconds to wait for the autopilot's heartbeat (default 10)",
+    )
+    p.add_argument(
+        "--method",
+        default="paper-dp",
+        help="planner for a scenario .toml (default paper-dp; with several, the best J is sent)",
+    )
+    p.add_argument(
+        "--part",
+        type=int,
+        default=None,
+        metavar="N",
+        help="for a scenario planned with split = true: which mission to send (1, 2, ...)",
+    )
+    p.set_defaults(func=run)
+
+
+def _mission_from_scenario(path: Path, method: str, part: int | None):
+    from sarmission.pipeline import plan_scenario
+
+    result = plan_scenario(path, method).best()
+    missions = result.missions
+    if not missions:
+        raise ScenarioError(
+            str(path), f"method {result.method} produced no mission", "check the scenario"
+        )
+    if part is None:
+        if len(missions) > 1:
+            raise ScenarioError(
+                "--part",
+                f"{path} plans {len(missions)} missions (split = true)",
+                f"choose one with --part 1..{len(missions)}",
+            )
+        return missions[0]
+    if not 1 <= part <= len(missions):
+        raise ScenarioError(
+            "--part", f"{part} is not in 1..{len(missions)}", "pick an existing part"
+        )
+    return missions[part - 1]
+
+
+def load_mission(path: str, method: str = "paper-dp", part: int | None = None):
+    """The Mission a MISSION argument names."""
+    from sarmission.readers import read_mission_file
+
+    p = Path(path)
+    if p.suffix.lower() == ".toml":
+        return _mission_from_scenario(p, method, part)
+    return read_mission_file(p)
+
+
+class _ProgressBar:
+    """A one-line bar on stderr; only ever built when stderr is a terminal."""
+
+    def __init__(self, stream, width: int = 30) -> None:
+        self.stream = stream
+        self.width = width
+        self.shown = -1
+
+    def __call__(self, fraction: float) -> None:
+        percent = int(fraction * 100)
+        if percent == self.shown:
+            return
+        self.shown = percent
+        filled = int(fraction * self.width)
+        bar = "#" * filled + "." * (self.width - filled)
+        self.stream.write(f"\rupload [{bar}] {percent:3d}%")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.shown >= 0:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def run(args: argparse.Namespace) -> int:
+    check_url(args.connect)
+    if not args.timeout > 0:
+        raise ScenarioError("--timeout", f"{args.timeout} is not > 0 s", "give seconds, e.g. 10")
+    mission = load_mission(args.mission, args.method, args.part)
+    bar = _ProgressBar(sys.stderr) if sys.stderr.isatty() else None
+    try:
+        report = upload(args.connect, mission, args.timeout, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(report.summary())
+    return 0

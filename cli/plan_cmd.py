@@ -6,7 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
-from sarmission.pipeline import comparison_rows, format_table, plan_scenario
+from sarmission.errors import ScenarioError
+from sarmission.pipeline import comparison_rows, format_table, plan_scenario, write_plan_result
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -36,12 +37,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
+        # refuse before the planning work, not after it
+        raise ScenarioError(
+            "--out", f"{args.out} exists and is not a directory", "give a directory path"
+        )
     plan = plan_scenario(args.scenario, args.method)
     rows = comparison_rows(plan)
     written: list[Path] = []
     if args.out:
-        from sarmission.pipeline import write_plan_result
-
         written = write_plan_result(Path(args.out), plan)
     if args.json:
         print(json.dumps(rows, indent=2, allow_nan=False))

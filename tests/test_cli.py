@@ -1,0 +1,167 @@
+"""The command line as a user meets it: exit codes, one-line errors, files written."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cli.main import main
+
+ROOT = Path(__file__).resolve().parents[1]
+NO_ZONES = ROOT / "examples" / "paper_no_zones.toml"
+PAPER = ROOT / "examples" / "paper_section4.toml"
+
+BASE = """
+name = "cli-test"
+[frame]
+origin = { lat_deg = 13.0, lon_deg = 116.5 }
+origin_xy_km = [500, 500]
+[airport]
+xy_km = [200, 20]
+[area]
+xy_km = AREA
+[aircraft]
+sensor_radius_km = RS
+min_turn_radius_km = 3
+search_speed_kmh = 350
+transit_speed_kmh = 450
+search_altitude_m = 400
+"""
+SQUARE = "[[300, 300], [700, 300], [700, 700], [300, 700]]"
+
+
+def scenario_text(area: str = SQUARE, rs: str = "40", extra: str = "") -> str:
+    return BASE.replace("AREA", area).replace("RS", rs) + extra
+
+
+def run_cli(args, capsys):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_json_comparison_has_the_keys_other_tools_read(capsys):
+    code, out, err = run_cli(
+        ["plan", NO_ZONES, "--method", "square,trapezoidal,paper-dp", "--json"], capsys
+    )
+    assert code == 0, err
+    rows = json.loads(out)
+    assert [r["method"] for r in rows] == ["square", "trapezoidal", "paper-dp"]
+    for row in rows:
+        for key in (
+            "method",
+            "length_m",
+            "flight_time_s",
+            "missed_rate",
+            "research_rate",
+            "J",
+            "plan_time_s",
+        ):
+            assert key in row
+        assert row["length_m"] > 0 and row["flight_time_s"] > 0 and row["J"] > 0
+
+
+def test_table_names_the_best_method(capsys):
+    code, out, _ = run_cli(["plan", NO_ZONES, "--method", "square,paper-dp"], capsys)
+    assert code == 0
+    assert "square" in out and "paper-dp" in out and "best J:" in out
+
+
+def test_out_writes_every_file_for_one_method(tmp_path, capsys):
+    code, out, err = run_cli(
+        ["plan", PAPER, "--method", "paper-dp", "--out", tmp_path / "o"], capsys
+    )
+    assert code == 0, err
+    names = sorted(p.name for p in (tmp_path / "o").iterdir())
+    assert names == sorted(
+        ["mission.plan", "mission.waypoints", "mission.geojson", "mission.kml", "mission.png"]
+    )
+    plan = json.loads((tmp_path / "o" / "mission.plan").read_text())
+    assert plan["fileType"] == "Plan" and plan["mission"]["items"]
+    assert (tmp_path / "o" / "mission.waypoints").read_text().startswith("QGC WPL 110\n")
+
+
+def test_out_with_several_methods_writes_a_folder_each_and_the_comparison(tmp_path, capsys):
+    code, _, err = run_cli(
+        ["plan", NO_ZONES, "--method", "square,trapezoidal", "--out", tmp_path], capsys
+    )
+    assert code == 0, err
+    for method in ("square", "trapezoidal"):
+        assert (tmp_path / method / "mission.plan").is_file()
+    assert (tmp_path / "comparison.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = json.loads((tmp_path / "comparison.json").read_text())
+    assert {r["method"] for r in rows} == {"square", "trapezoidal"}
+
+
+BAD_INPUTS = {
+    "missing field": (
+        scenario_text().replace("search_altitude_m = 400\n", ""),
+        "aircraft.search_altitude",
+    ),
+    "self-intersecting area": (
+        scenario_text(area="[[300, 300], [700, 700], [700, 300], [300, 700]]"),
+        "area",
+    ),
+    "empty area": (scenario_text(area="[[300, 300], [700, 300], [500, 300]]"), "area"),
+    "zero radius": (scenario_text(rs="0"), "aircraft.sensor_radius"),
+    "negative radius": (scenario_text(rs="-4"), "aircraft.sensor_radius"),
+    "zone over the airport": (
+        scenario_text(
+            extra='[[zones]]\nkind = "circle"\ncenter_xy_km = [200, 30]\nradius_km = 20\n'
+        ),
+        "zones[0]",
+    ),
+    "area beyond the projection": (
+        scenario_text(area="[[300, 300], [4700, 300], [4700, 4700], [300, 4700]]"),
+        "area",
+    ),
+    "unknown unit": (
+        scenario_text().replace("search_speed_kmh", "search_speed_mph"),
+        "search_speed",
+    ),
+    "unknown key": (scenario_text(extra="[mission]\nfirmwear = 'px4'\n"), "mission.firmwear"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_INPUTS))
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(case, tmp_path, capsys):
+    text, field = BAD_INPUTS[case]
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(text)
+    out_dir = tmp_path / "out"
+    code, out, err = run_cli(["plan", scenario, "--out", out_dir], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("sarmission: error: ") and field in lines[0], lines[0]
+    assert "Traceback" not in err and out == ""
+    assert not out_dir.exists() or not any(out_dir.iterdir())
+
+
+def test_out_that_is_a_file_is_refused_before_planning(tmp_path, capsys):
+    target = tmp_path / "taken"
+    target.write_text("keep me")
+    code, _, err = run_cli(["plan", NO_ZONES, "--out", target], capsys)
+    assert code == 2 and "--out" in err
+    assert target.read_text() == "keep me"
+
+
+def test_unknown_method_names_the_choices(capsys):
+    code, _, err = run_cli(["plan", NO_ZONES, "--method", "spiral"], capsys)
+    assert code == 2 and "--method" in err and "paper-dp" in err
+
+
+def test_console_script_runs_as_installed():
+    proc = subprocess.run(
+        [sys.executable, "-m", "cli.main", "plan", str(NO_ZONES), "--method", "square", "--json"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)[0]["method"] == "square"

@@ -1,0 +1,200 @@
+"""A stand-in autopilot built from MAVSDK's own server components.
+
+NOT a flight simulator: it flies nothing and checks nothing. It is a MAVLink
+AUTOPILOT component (system 1, component 1) with MAVSDK's MissionRawServer,
+which accepts mission and geofence uploads over the real mission protocol,
+stores them (one list per mission type) and serves them back to downloads.
+That is enough to exercise :mod:`sarmission.link` end to end without SITL.
+
+What MAVSDK 4.1 allows and what it does not:
+
+- MissionRawServer takes geofence uploads (mission_type 1) as well as
+  missions, reports both through the same incoming-mission callback, and
+  serves each type back separately.
+- MAVSDK's own heartbeat says MAV_AUTOPILOT_GENERIC. A second heartbeat sent
+  through MavlinkDirectServer with MAV_AUTOPILOT_ARDUPILOTMEGA or
+  MAV_AUTOPILOT_PX4 and MAV_TYPE_FIXED_WING makes a MAVSDK client see an
+  ArduPilot or PX4 fixed-wing vehicle (``System.autopilot_type()``).
+- It stores exactly what it receives: unlike ArduPilot it does not overwrite
+  item 0 with its own home, and it has no storage limit (no NO_SPACE refusal).
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from sarmission.link import add_connection, new_mavsdk
+from sarmission.types import Firmware
+
+# The upload command's default (udpin://127.0.0.1:14540) listens where PX4 SITL
+# sends; the stand-in sends there too, so both defaults meet.
+DEFAULT_LISTEN_URL = "udpout://127.0.0.1:14540"
+
+MAV_TYPE_FIXED_WING = 1
+MAV_AUTOPILOT = {Firmware.ARDUPILOT: 3, Firmware.PX4: 12}  # ARDUPILOTMEGA, PX4
+MAV_STATE_STANDBY = 3
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+MISSION_TYPE_NAMES = {0: "mission", 1: "geofence", 2: "rally points"}
+
+
+@dataclass(frozen=True)
+class ReceivedUpload:
+    """One upload as the stand-in received it."""
+
+    mission_type: int  # 0 mission, 1 geofence, 2 rally
+    items: tuple  # mavsdk mission_raw_server MissionItems, as stored
+    result: str  # MAVSDK's MissionRawServerResult name; SUCCESS when stored
+    at_s: float  # time.monotonic() when it arrived
+
+    @property
+    def ok(self) -> bool:
+        return self.result == "SUCCESS"
+
+    def summary(self) -> str:
+        kind = MISSION_TYPE_NAMES.get(self.mission_type, f"mission type {self.mission_type}")
+        if not self.ok:
+            return f"{kind} upload failed: {self.result}"
+        commands = Counter(int(i.command) for i in self.items)
+        top = ", ".join(f"{cmd} x{n}" for cmd, n in commands.most_common(4))
+        more = ", ..." if len(commands) > 4 else ""
+        return f"received {kind}: {len(self.items)} items (commands {top}{more})"
+
+
+class StandInVehicle:
+    """Start with :meth:`start` (or ``with``); :meth:`stop` destroys the MAVSDK
+    instance. ``on_upload`` is called from a MAVSDK thread for every upload."""
+
+    def __init__(
+        self,
+        url: str = DEFAULT_LISTEN_URL,
+        firmware: Firmware = Firmware.ARDUPILOT,
+        on_upload: Callable[[ReceivedUpload], None] | None = None,
+        heartbeat_hz: float = 2.0,
+    ) -> None:
+        self.url = url
+        self.firmware = Firmware(firmware)
+        self.on_upload = on_upload
+        self.heartbeat_period_s = 1.0 / heartbeat_hz
+        self.uploads: list[ReceivedUpload] = []
+        self._acked_downloads: set[int] = set()  # mission types read back since the last upload
+        self._lock = threading.Lock()
+        self._changed = threading.Condition(self._lock)
+        self._stop = threading.Event()
+        self._instance = None
+        self._thread: threading.Thread | None = None
+
+    # -- life cycle --------------------------------------------------------
+
+    def start(self) -> StandInVehicle:
+        from mavsdk.plugins.mavlink_direct_server.mavlink_direct_server import (
+            MavlinkDirectServer,
+        )
+        from mavsdk.plugins.mission_raw_server.mission_raw_server import MissionRawServer
+
+        self._instance = new_mavsdk("autopilot")
+        try:
+            add_connection(self._instance, self.url, field="--listen")
+            component = self._instance.server_component()
+            self._missions = MissionRawServer(component)
+            self._direct = MavlinkDirectServer(component)
+            self._missions.subscribe_incoming_mission(self._incoming)
+            self._direct.subscribe_message("MISSION_ACK", self._ack)
+        except BaseException:
+            self.stop()
+            raise
+        self._thread = threading.Thread(target=self._beat, name="stand-in heartbeat", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(5.0)
+            self._thread = None
+        instance, self._instance = self._instance, None
+        if instance is not None:
+            instance.destroy()
+        with self._changed:
+            self._changed.notify_all()
+
+    def __enter__(self) -> StandInVehicle:
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    # -- MAVSDK callbacks (library threads) --------------------------------
+
+    def _beat(self) -> None:
+        from mavsdk.plugins.mavlink_direct_server.mavlink_direct_server import MavlinkMessage
+
+        fields = {
+            "type": MAV_TYPE_FIXED_WING,
+            "autopilot": MAV_AUTOPILOT[self.firmware],
+            "base_mode": MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            "custom_mode": 0,
+            "system_status": MAV_STATE_STANDBY,
+            "mavlink_version": 3,
+        }
+        message = MavlinkMessage("HEARTBEAT", 1, 1, 0, 0, json.dumps(fields))
+        while not self._stop.is_set():
+            try:
+                self._direct.send_message(message)
+            except Exception:  # no peer yet on udpin, or shutting down: beat again later
+                pass
+            self._stop.wait(self.heartbeat_period_s)
+
+    def _incoming(self, result, plan, _user) -> None:
+        items = tuple(plan.mission_items)
+        kind = int(items[0].mission_type) if items else 0
+        upload = ReceivedUpload(kind, items, result.name, time.monotonic())
+        with self._changed:
+            self.uploads.append(upload)
+            self._acked_downloads.discard(kind)
+            self._changed.notify_all()
+        if self.on_upload is not None:
+            self.on_upload(upload)
+
+    def _ack(self, message, _user) -> None:
+        # A ground station ends each download with MISSION_ACK to the vehicle.
+        try:
+            fields = json.loads(message.fields_json)
+        except ValueError:
+            return
+        with self._changed:
+            self._acked_downloads.add(int(fields.get("mission_type", 0)))
+            self._changed.notify_all()
+
+    # -- queries -----------------------------------------------------------
+
+    def mission(self, mission_type: int = 0) -> tuple:
+        """The items last stored for ``mission_type`` (() if none)."""
+        with self._lock:
+            for upload in reversed(self.uploads):
+                if upload.mission_type == mission_type and upload.ok:
+                    return upload.items
+        return ()
+
+    def wait_session(self, timeout_s: float | None = None, quiet_s: float = 3.0) -> bool:
+        """Wait until an upload session is over: something was uploaded and every
+        uploaded type was read back, or ``quiet_s`` passed since the last upload
+        without a read-back. False if ``timeout_s`` ran out or the vehicle stopped."""
+        end = None if timeout_s is None else time.monotonic() + timeout_s
+        with self._changed:
+            while not self._stop.is_set():
+                if self.uploads:
+                    types = {u.mission_type for u in self.uploads}
+                    if types <= self._acked_downloads:
+                        return True
+                    if time.monotonic() - self.uploads[-1].at_s >= quiet_s:
+                        return True
+                wait = 0.2 if end is None else min(0.2, end - time.monotonic())
+                if wait <= 0:
+                    return False
+                self._changed.wait(wait)
+        return False

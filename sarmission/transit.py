@@ -37,7 +37,7 @@ def _convex_corners(poly: Polygon, clearance_m: float) -> list[XY]:
     cross = (ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1]) - (ring[:, 1] - prev[:, 1]) * (
         nxt[:, 0] - ring[:, 0]
     )
-    return [(float(x), float(y)) for (x, y), c in zip(ring, cross) if c > 0]
+    return [(float(x), float(y)) for (x, y), c in zip(ring, cross, strict=False) if c > 0]
 
 
 class TransitGraph:
@@ -52,9 +52,7 @@ class TransitGraph:
             shapely.prepare(self._blocker)
         self.nodes: list[XY] = []
         for poly in self.obstacles:
-            self.nodes.extend(
-                c for c in _convex_corners(poly, clearance_m) if not self._inside(c)
-            )
+            self.nodes.extend(c for c in _convex_corners(poly, clearance_m) if not self._inside(c))
         n = len(self.nodes)
         self._adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
         if n > 1:
@@ -62,7 +60,7 @@ class TransitGraph:
             pts = np.asarray(self.nodes)
             ok = self._visible_many(pts[i], pts[j])
             d = np.hypot(*(pts[i] - pts[j]).T)
-            for a, b, dist in zip(i[ok], j[ok], d[ok]):
+            for a, b, dist in zip(i[ok], j[ok], d[ok], strict=False):
                 self._adj[a].append((int(b), float(dist)))
                 self._adj[b].append((int(a), float(dist)))
 
@@ -156,9 +154,7 @@ def _arc_band(piece: Piece, inner_m: float) -> Polygon | LineString:
     h0 = piece.start.heading_rad
     cx = piece.start.x_m - sign * piece.radius_m * math.sin(h0)
     cy = piece.start.y_m + sign * piece.radius_m * math.cos(h0)
-    outer = [
-        (cx + (p.x_m - cx) * grow, cy + (p.y_m - cy) * grow) for p in poses
-    ]
+    outer = [(cx + (p.x_m - cx) * grow, cy + (p.y_m - cy) * grow) for p in poses]
     if inner_m <= 0.0:
         return LineString(outer)
     k = max(0.0, 1.0 - inner_m / piece.radius_m)
@@ -210,6 +206,10 @@ class Airspace:
             return True
         geoms = []
         for p in pieces:
+            # every point of a piece lies within its length of its start
+            reach = p.length_m + self.inner_margin_m + 1.0
+            if not shapely.dwithin(self.union, Point(p.start.xy), reach):
+                continue
             if p.kind == "S":
                 e = p.end()
                 geoms.append(LineString([p.start.xy, e.xy]))
@@ -219,7 +219,7 @@ class Airspace:
             return True
         arr = np.asarray(geoms, dtype=object)
         hits = shapely.intersects(arr, self.union)
-        for g, hit in zip(geoms, hits):
+        for g, hit in zip(geoms, hits, strict=False):
             if not hit:
                 continue
             if g.geom_type == "LineString":
@@ -239,11 +239,12 @@ class Airspace:
 
         A ``Pose`` fixes the heading; a bare ``(x, y)`` leaves it free (the
         airport: take-off and landing direction are the mission stage's).
-        First the shortest Dubins path that is clear; otherwise the shortest
-        visibility path around the keep-outs grown by a clearance, flown through
-        its corners at the bisector heading with Dubins pieces between them, so
-        the arcs bulge away from the zone instead of cutting into it. Clearances
-        of r, r/2 and the inner margin are tried and the shortest flyable result
+        Candidates: the shortest Dubins path that is clear (the answer when the
+        straight line is clear), and the shortest visibility path around the
+        keep-outs grown by a clearance, flown through its corners at the
+        bisector heading with Dubins pieces between them, so the arcs bulge away
+        from the zone instead of cutting into it. Clearances of r, r/2 and the
+        inner margin are tried; the shortest flyable candidate is
         kept. Raises PlanningError when none is flyable.
         """
         a_xy = start.xy if isinstance(start, Pose) else (float(start[0]), float(start[1]))
@@ -257,13 +258,18 @@ class Airspace:
         direct = self.best_dubins(
             _pose_options(start, b_xy), _pose_options(end, a_xy, arriving=True), radius_m
         )
-        if direct is not None:
-            return direct.pieces()
         best: list[Piece] | None = None
         best_len = math.inf
+        if direct is not None:
+            best, best_len = direct.pieces(), direct.length_m
+            if self.segment_clear(a_xy, b_xy):
+                return best  # nothing in the way: the Dubins path is the answer
         growths = sorted(
-            {radius_m + self.inner_margin_m + 1.0, 0.5 * radius_m + self.inner_margin_m + 1.0,
-             self.inner_margin_m + 1.0}
+            {
+                radius_m + self.inner_margin_m + 1.0,
+                0.5 * radius_m + self.inner_margin_m + 1.0,
+                self.inner_margin_m + 1.0,
+            }
         )
         last_error: PlanningError | None = None
         for growth in growths:
@@ -336,7 +342,7 @@ class Airspace:
             last = [Pose(float(pts[-1][0]), float(pts[-1][1]), math.atan2(d[1], d[0]))]
         chain = first + poses + last
         pieces: list[Piece] = []
-        for a, b in zip(chain[:-1], chain[1:]):
+        for a, b in zip(chain[:-1], chain[1:], strict=False):
             path = self.best_dubins([a], [b], radius_m)
             if path is None:
                 return None

@@ -1,0 +1,502 @@
+"""Cell route -> a polyline a fixed-wing aircraft can fly.
+
+Construction
+------------
+1. The route's cells (consecutive repeats dropped) are cut into *lanes*: runs of
+   cells joined by straight 4-neighbour steps in one direction whose
+   centre-to-centre flight is clear of every keep-out. A lane ends where the
+   direction changes, the route jumps, or a zone is in the way; the next lane
+   starts at the next cell. A one-cell lane has no direction of its own: it gets
+   the heading (one of eight compass points, or straight from / to its
+   neighbours) that makes the two Dubins turns next to it shortest.
+2. Each lane is flown straight through its cell centres. The end pose of one
+   lane (last centre, heading) is joined to the start pose of the next by the
+   shortest Dubins path that is clear of the keep-outs, or when none is, by the
+   zone-free transit of :meth:`sarmission.transit.Airspace.transit`. With lanes
+   2 r_s apart and r_min > r_s the Dubins turn is the bulb (RLR / LRL); lanes are
+   flown in the route's order (no skip-lane reordering: the route is the
+   planner's).
+3. Airport -> first lane (TRANSIT_OUT) and last lane -> airport (TRANSIT_HOME)
+   are transits with a free heading at the airport.
+4. The resulting curve (straights and arcs) is turned into waypoints.
+
+Waypoints and the fillet rule
+-----------------------------
+The mission stage checks each interior vertex with :func:`corner_fillet_radii`:
+half the shorter neighbouring chord over tan(half the heading change) must be at
+least the flown radius r = r_min * turn_radius_factor. Arcs are therefore planned
+at R = r / cos(dpsi / 2), dpsi = MissionSettings.heading_step_deg (40 degrees by
+default: an L1-guided ArduPlane tracks arcs best at about 30-45 degrees of
+heading change per waypoint; denser points only cost mission items). The curve
+is cut at every straight of length >= R dpsi (each such straight is one chord);
+every other stretch (arcs, short straights, one-cell lanes) is sampled at equal
+arc-length steps l <= R dpsi. For a curve of curvature <= 1/R, two consecutive
+chords of equal arc length l turn by at most l / R and are each at least the
+chord 2 R sin(l / 2R) of the circle, so every vertex's fillet is at least
+R cos(l / 2R) >= r; at a long straight the bound only improves. On arcs the
+polyline and the aircraft's fillets run up to R (1 - cos(dpsi / 2)) inside the
+planned arc: the keep-out checks of the transit stage include that strip.
+
+Phases: points before the first cell centre are TRANSIT_OUT, after the last
+cell centre TRANSIT_HOME; the vertex at or just before the first centre and the
+vertex at or just after the last one are already / still SEARCH, so the SEARCH
+polyline covers every route cell.
+
+Infeasibility (PlanningError): an empty route; a route cell outside the grid or
+whose centre is inside a keep-out; a cell no zone-free transit reaches; a turn
+radius so large that turns leave the search area by more than the area's size:
+2 r (how far a bulb turn reaches beyond a lane's end) > sqrt(area), the side of
+a square of the same area.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Point
+
+from sarmission.dubins import Piece, Pose, shortest_dubins, wrap_pi
+from sarmission.errors import PlanningError, ScenarioError
+from sarmission.transit import Airspace
+from sarmission.types import Cell, CellRoute, FlightPath, Grid, LocalScenario, PathPoint, Phase
+
+_STEPS = {(1, 0): 0.0, (0, 1): math.pi / 2, (-1, 0): math.pi, (0, -1): -math.pi / 2}
+
+
+@dataclass(frozen=True)
+class Lane:
+    """Cells flown in one straight line, centre to centre."""
+
+    cells: tuple[Cell, ...]
+    heading_rad: float | None  # None: a single cell, heading chosen later
+
+
+def corner_fillet_radii(xy) -> np.ndarray:
+    """The largest turn radius that fits at each interior vertex of a polyline.
+
+    At vertex i with heading change theta (radians, 0..pi) and neighbouring
+    chords a, b (metres): min(a, b) / 2 / tan(theta / 2), so each fillet uses at
+    most half of each chord. Straight-through vertices give inf; a vertex with
+    a zero-length chord, or a full reversal, gives 0. Shape (n - 2,).
+    """
+    pts = np.asarray(xy, dtype=float).reshape(-1, 2)
+    if len(pts) < 3:
+        return np.zeros(0)
+    d = np.diff(pts, axis=0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    h = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.abs((h[1:] - h[:-1] + np.pi) % (2 * np.pi) - np.pi)
+    shorter = np.minimum(length[:-1], length[1:])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = shorter / 2.0 / np.tan(turn / 2.0)
+    r = np.where(turn < 1e-12, np.inf, r)
+    r = np.where(shorter <= 0.0, 0.0, r)
+    return np.where(np.isfinite(r) | np.isinf(r), r, 0.0)
+
+
+def plan_radius_m(fly_radius_m: float, heading_step_rad: float) -> float:
+    """Radius to plan arcs at so that their waypoint polyline is flyable at
+    ``fly_radius_m`` with ``heading_step_rad`` of heading change per waypoint."""
+    return fly_radius_m / math.cos(heading_step_rad / 2.0) * (1.0 + 1e-9)
+
+
+def discretize(
+    pieces: list[Piece], radius_m: float, step_rad: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Waypoints of a C1 curve whose arcs have radius >= ``radius_m``.
+
+    Returns (xy (n, 2), s (n,) arc length of each point along the curve). See the
+    module docstring for why every vertex is flyable at radius_m cos(step / 2).
+    """
+    if not pieces:
+        return np.zeros((0, 2)), np.zeros(0)
+    l_max = radius_m * step_rad
+    pts = [pieces[0].start.xy]
+    ss = [0.0]
+    chain: list[Piece] = []
+    chain_s0 = 0.0
+    s_total = 0.0
+
+    def flush() -> None:
+        total = sum(p.length_m for p in chain)
+        if total <= 1e-9:
+            return
+        n = math.ceil(total / l_max)
+        ends = np.cumsum([p.length_m for p in chain])
+        j = 0
+        for k in range(1, n + 1):
+            s = total * k / n
+            while j < len(chain) - 1 and s > ends[j]:
+                j += 1
+            local = min(chain[j].length_m, max(0.0, s - (ends[j] - chain[j].length_m)))
+            pts.append(chain[j].pose_at(local).xy)
+            ss.append(chain_s0 + s)
+
+    for p in pieces:
+        if p.kind == "S" and p.length_m >= l_max:
+            flush()
+            chain = []
+            s_total += p.length_m
+            pts.append(p.end().xy)
+            ss.append(s_total)
+            chain_s0 = s_total
+        else:
+            chain.append(p)
+            s_total += p.length_m
+    flush()
+    return np.asarray(pts, dtype=float), np.asarray(ss, dtype=float)
+
+
+def _is_step(grid: Grid, air: Airspace, a: Cell, b: Cell) -> bool:
+    if abs(a[0] - b[0]) + abs(a[1] - b[1]) != 1:
+        return False
+    if frozenset((a, b)) in grid.blocked:
+        return False
+    return air.segment_clear(grid.center(a), grid.center(b))
+
+
+def split_lanes(grid: Grid, air: Airspace, cells: list[Cell]) -> list[Lane]:
+    """Cut a route (no consecutive repeats) into straight lanes, in order."""
+    lanes: list[Lane] = []
+    cur = [cells[0]]
+    step: tuple[int, int] | None = None
+    for a, b in zip(cells[:-1], cells[1:], strict=False):
+        d = (b[0] - a[0], b[1] - a[1])
+        if (step is None or d == step) and _is_step(grid, air, a, b):
+            cur.append(b)
+            step = d
+        else:
+            lanes.append(Lane(tuple(cur), None if step is None else _STEPS[step]))
+            cur, step = [b], None
+    lanes.append(Lane(tuple(cur), None if step is None else _STEPS[step]))
+    return lanes
+
+
+def _choose_headings(grid: Grid, lanes: list[Lane], radius_m: float) -> list[Lane]:
+    """Give every one-cell lane the heading that makes its two turns shortest."""
+    out = list(lanes)
+    for i, lane in enumerate(out):
+        if lane.heading_rad is not None:
+            continue
+        c = grid.center(lane.cells[0])
+        prev = _end_pose(grid, out[i - 1]) if i > 0 else None
+        nxt = None
+        if i + 1 < len(out):
+            nl = out[i + 1]
+            h = nl.heading_rad
+            nc = grid.center(nl.cells[0])
+            if h is None:
+                h = math.atan2(nc[1] - c[1], nc[0] - c[0])
+            nxt = Pose(nc[0], nc[1], h)
+        options = [k * math.pi / 4 for k in range(8)]
+        if prev is not None and (prev.x_m, prev.y_m) != c:
+            options.append(math.atan2(c[1] - prev.y_m, c[0] - prev.x_m))
+        if nxt is not None and nxt.xy != c:
+            options.append(math.atan2(nxt.y_m - c[1], nxt.x_m - c[0]))
+
+        def cost(h: float, c=c, prev=prev, nxt=nxt) -> float:
+            pose = Pose(c[0], c[1], h)
+            total = 0.0
+            if prev is not None:
+                total += shortest_dubins(prev, pose, radius_m).length_m
+            if nxt is not None:
+                total += shortest_dubins(pose, nxt, radius_m).length_m
+            return total
+
+        out[i] = Lane(lane.cells, min(options, key=cost))
+    return out
+
+
+def _join(
+    air: Airspace,
+    stations: list[list[Pose]],
+    i: int,
+    radius_m: float,
+    reach_m: float,
+    joins: list[list[Piece]],
+) -> list[Piece]:
+    """The flight from lane i's last station to lane i + 1's first one.
+
+    When the lane poses leave no flyable way (a zone right ahead of a lane's
+    end, closer than the turn needs), the heading over lane i's last centre
+    and / or lane i + 1's first centre is freed (16 choices): the aircraft then
+    starts turning up to three centres before the last one, or is still turning
+    over the first ones, passing the centres in between within ``reach_m``.
+    The changed stations are written back into ``stations``.
+    """
+    a_lane, b_lane = stations[i], stations[i + 1]
+    try:
+        return air.transit(a_lane[-1], b_lane[0], radius_m)
+    except PlanningError as exc:
+        first_error = exc
+    before = stations[i - 1][-1] if i > 0 and len(a_lane) == 1 else None
+    a0, b0 = a_lane[-1], b_lane[0]
+    turns = [k * math.pi / 8 for k in range(1, 16)]
+    leads = [(0.0, a0, 0)]
+    for h in turns:
+        pa = Pose(a0.x_m, a0.y_m, a0.heading_rad + h)
+        if len(a_lane) >= 2:
+            lead = _bent(air, a_lane, pa, radius_m, reach_m, at_end=True)
+            if lead is not None:
+                leads.append((lead[0], pa, lead[1]))
+        elif i == 0 or before is not None:
+            # a one-cell lane: its heading is free if the way into it can follow
+            leads.append((0.0, pa, 0))
+    tails = [(0.0, b0, 0)]
+    for h in turns:
+        pb = Pose(b0.x_m, b0.y_m, b0.heading_rad + h)
+        if len(b_lane) >= 2:
+            tail = _bent(air, b_lane, pb, radius_m, reach_m, at_end=False)
+            if tail is not None:
+                tails.append((tail[0], pb, tail[1]))
+        else:
+            tails.append((0.0, pb, 0))
+    floor_m = math.dist(a0.xy, b0.xy)
+    combos = sorted(
+        ((la + lb, pa, ka, pb, kb) for la, pa, ka in leads for lb, pb, kb in tails),
+        key=lambda c: c[0],
+    )
+    best: tuple | None = None
+    for extra, pa, ka, pb, kb in combos:
+        if best is not None and extra + floor_m >= best[0]:
+            break
+        try:
+            mid = air.transit(pa, pb, radius_m)
+            redo = None
+            if before is not None and pa is not a0:
+                redo = air.transit(before, pa, radius_m)
+                extra += sum(p.length_m for p in redo) - sum(p.length_m for p in joins[i - 1])
+        except PlanningError:
+            continue
+        total = extra + sum(p.length_m for p in mid)
+        if best is None or total < best[0]:
+            best = (total, pa, ka, pb, kb, mid, redo)
+    if best is None:
+        raise first_error
+    _, pa, ka, pb, kb, mid, redo = best
+    if redo is not None:
+        joins[i - 1] = redo
+    # stations passed while turning keep their place but lose their heading
+    for k in range(1, ka):
+        a_lane[-1 - k] = Pose(a_lane[-1 - k].x_m, a_lane[-1 - k].y_m, math.nan)
+    for k in range(1, kb):
+        b_lane[k] = Pose(b_lane[k].x_m, b_lane[k].y_m, math.nan)
+    a_lane[-1], b_lane[0] = pa, pb
+    return mid
+
+
+def _bent(
+    air: Airspace, lane: list[Pose], pose: Pose, radius_m: float, reach_m: float, at_end: bool
+) -> tuple[float, int] | None:
+    """Cost of flying the lane into (at_end) or out of ``pose`` with a Dubins
+    path from / to a station 1..3 steps away: (length beyond the straight lane,
+    steps), or None."""
+    best: tuple[float, int] | None = None
+    for k in range(1, min(3, len(lane) - 1) + 1):
+        other = lane[-1 - k] if at_end else lane[k]
+        if math.isnan(other.heading_rad):
+            break
+        a, b = (other, pose) if at_end else (pose, other)
+        path = air.best_dubins([a], [b], radius_m)
+        if path is None:
+            continue
+        between = lane[-k:-1] if at_end else lane[1:k]
+        if between:
+            line = LineString(path.sample(radius_m * 0.1))
+            if any(line.distance(Point(p.xy)) > reach_m for p in between):
+                continue
+        extra = path.length_m - math.dist(a.xy, b.xy)
+        if best is None or extra < best[0]:
+            best = (extra, k)
+    return best
+
+
+def _lane_pieces(air: Airspace, lane: list[Pose], radius_m: float) -> list[Piece]:
+    """Straight between stations flown at the lane heading, Dubins where a join
+    changed a station's heading (stations with a NaN heading are passed on the
+    way and are not poses of their own)."""
+    poses = [p for p in lane if not math.isnan(p.heading_rad)]
+    pieces: list[Piece] = []
+    for a, b in zip(poses[:-1], poses[1:], strict=False):
+        if (
+            a.heading_rad == b.heading_rad
+            and abs(wrap_pi(math.atan2(b.y_m - a.y_m, b.x_m - a.x_m) - a.heading_rad)) < 1e-9
+        ):
+            length = math.dist(a.xy, b.xy)
+            if pieces and pieces[-1].kind == "S" and pieces[-1].start.heading_rad == a.heading_rad:
+                pieces[-1] = Piece(pieces[-1].start, "S", pieces[-1].length_m + length)
+            else:
+                pieces.append(Piece(a, "S", length))
+        else:
+            pieces.extend(air.transit(a, b, radius_m))
+    return pieces
+
+
+def _start_pose(grid: Grid, lane: Lane) -> Pose:
+    x, y = grid.center(lane.cells[0])
+    return Pose(x, y, float(lane.heading_rad))
+
+
+def _end_pose(grid: Grid, lane: Lane) -> Pose:
+    x, y = grid.center(lane.cells[-1])
+    return Pose(x, y, float(lane.heading_rad))
+
+
+def _check_cells(site: LocalScenario, grid: Grid, cells: list[Cell]) -> None:
+    for cell in dict.fromkeys(cells):
+        ix, iy = cell
+        if not (0 <= ix < grid.nx and 0 <= iy < grid.ny):
+            raise PlanningError(
+                f"route cell {cell} is outside the {grid.nx} x {grid.ny} grid",
+                "the planner must return cells of this grid",
+            )
+        p = Point(grid.center(cell))
+        for zone in site.zones:
+            if zone.keep_out.contains(p):
+                raise PlanningError(
+                    f"route cell {cell} centre ({p.x:.0f}, {p.y:.0f}) m lies inside "
+                    f"no-fly zone {zone.name!r} (with its margin)",
+                    "drop the cell from the route (the grid marks it unsearchable)",
+                )
+
+
+def _settings(site: LocalScenario) -> tuple[float, float]:
+    aircraft = site.scenario.aircraft
+    mission = site.scenario.mission
+    if not aircraft.min_turn_radius_m > 0.0:
+        raise ScenarioError(
+            "aircraft.min_turn_radius_m",
+            f"must be positive, got {aircraft.min_turn_radius_m}",
+            "give the aircraft's minimum turn radius in metres",
+        )
+    if not mission.turn_radius_factor >= 1.0:
+        raise ScenarioError(
+            "mission.turn_radius_factor",
+            f"must be >= 1, got {mission.turn_radius_factor}",
+            "use 1 to plan at r_min, more for a margin",
+        )
+    if not 5.0 <= mission.heading_step_deg <= 60.0:
+        raise ScenarioError(
+            "mission.heading_step_deg",
+            f"must be within 5..60 degrees, got {mission.heading_step_deg}",
+            "use 30-45 (40 is the default)",
+        )
+    return aircraft.min_turn_radius_m * mission.turn_radius_factor, math.radians(
+        mission.heading_step_deg
+    )
+
+
+def build_path(site: LocalScenario, grid: Grid, route: CellRoute) -> FlightPath:
+    """The flyable polyline for ``route``: airport -> cells in order -> airport.
+
+    Points are in local metres, each tagged with its Phase (TRANSIT_OUT, then
+    SEARCH, then TRANSIT_HOME). Every interior vertex is flyable at
+    ``FlightPath.min_turn_radius_m`` = r_min * turn_radius_factor (see
+    :func:`corner_fillet_radii`) and no segment enters a keep-out.
+    """
+    fly_r, step = _settings(site)
+    radius = plan_radius_m(fly_r, step)
+    cells = [c for i, c in enumerate(route.cells) if i == 0 or c != route.cells[i - 1]]
+    if not cells:
+        raise PlanningError(
+            f"route {route.method!r} has no cells", "the planner found nothing to search"
+        )
+    cells = [(int(c[0]), int(c[1])) for c in cells]
+    _check_cells(site, grid, cells)
+    _check_turn_size(site, fly_r)
+    air = Airspace([z.keep_out for z in site.zones], inner_margin_m=radius - fly_r)
+    lanes = _choose_headings(grid, split_lanes(grid, air, cells), radius)
+
+    airport = (float(site.airport_xy[0]), float(site.airport_xy[1]))
+    # stations: every lane's cell centres with the heading flown over them; the
+    # airport is a one-station lane at each end (its heading is free)
+    first_c, last_c = grid.center(lanes[0].cells[0]), grid.center(lanes[-1].cells[-1])
+    h_out = math.atan2(first_c[1] - airport[1], first_c[0] - airport[0])
+    h_home = math.atan2(airport[1] - last_c[1], airport[0] - last_c[0])
+    stations = (
+        [[Pose(*airport, h_out)]]
+        + [[Pose(*grid.center(c), float(lane.heading_rad)) for c in lane.cells] for lane in lanes]
+        + [[Pose(*airport, h_home)]]
+    )
+    joins: list[list[Piece]] = []
+    reach_m = 0.5 * site.scenario.aircraft.sensor_radius_m
+    for i in range(len(stations) - 1):
+        joins.append(_join(air, stations, i, radius, reach_m, joins))
+    out, home = joins[0], joins[-1]
+    search: list[Piece] = []
+    for i in range(1, len(stations) - 1):
+        search.extend(_lane_pieces(air, stations[i], radius))
+        if i < len(stations) - 2:
+            search.extend(joins[i])
+
+    s0 = sum(p.length_m for p in out)
+    s1 = s0 + sum(p.length_m for p in search)
+    xy, s = discretize(out + search + home, radius, step)
+    if len(xy) < 2:  # airport on the only cell centre: nothing to fly
+        xy = np.array([airport, grid.center(cells[0]), airport], dtype=float)
+        s = np.array([0.0, 0.0, 0.0])
+    kept = [0]
+    for i in range(1, len(xy)):
+        if math.dist(xy[i], xy[kept[-1]]) > 1e-6:
+            kept.append(i)
+    if kept[-1] != len(xy) - 1:  # the airport itself ends the path, not a point next to it
+        if len(kept) > 1:
+            kept[-1] = len(xy) - 1
+        else:
+            kept.append(len(xy) - 1)
+    xy, s = xy[kept], s[kept]
+    n = len(xy)
+    tol = 1e-6 * max(1.0, s[-1])
+    first = int(np.searchsorted(s, s0 + tol, side="right")) - 1
+    last = int(np.searchsorted(s, s1 - tol, side="left"))
+    first = min(max(first, 1), n - 2) if n > 2 else 0
+    last = max(min(last, n - 2), first) if n > 2 else n - 1
+    phases = [
+        Phase.TRANSIT_OUT if i < first else Phase.TRANSIT_HOME if i > last else Phase.SEARCH
+        for i in range(n)
+    ]
+    path = FlightPath(
+        tuple(PathPoint(float(x), float(y), ph) for (x, y), ph in zip(xy, phases, strict=False)),
+        min_turn_radius_m=fly_r,
+    )
+    _check_keep_outs(site, xy)
+    return path
+
+
+def _check_keep_outs(site: LocalScenario, xy: np.ndarray) -> None:
+    if not site.zones or len(xy) < 2:
+        return
+    segs = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+    for zone in site.zones:
+        hit = shapely.intersects(segs, zone.keep_out)
+        for seg in np.asarray(segs)[hit]:
+            if seg.intersection(zone.keep_out).length >= 1e-6:
+                raise PlanningError(
+                    f"the smoothed path crosses no-fly zone {zone.name!r}",
+                    "increase the zone's margin room or reduce the turn radius",
+                )
+
+
+def _check_turn_size(site: LocalScenario, fly_r: float) -> None:
+    """A turn (the bulb between lanes reaches about 2 r beyond a lane's end)
+    must not leave the area by more than the area's own size, sqrt(area)."""
+    size_m = math.sqrt(site.area.area)
+    if 2.0 * fly_r > size_m:
+        raise PlanningError(
+            f"turn radius {fly_r:.0f} m: turns would leave the area by about {2 * fly_r:.0f} m, "
+            f"more than the area's size {size_m:.0f} m",
+            "use a smaller turn radius or a larger search area",
+        )
+
+
+def search_polyline(path: FlightPath) -> LineString | Point | None:
+    """The SEARCH part of ``path`` as a shapely geometry (None if it has none)."""
+    pts = [(p.x_m, p.y_m) for p in path.points if p.phase is Phase.SEARCH]
+    if not pts:
+        return None
+    if len(pts) == 1:
+        return Point(pts[0])
+    return LineString(pts)

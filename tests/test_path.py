@@ -1,0 +1,235 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from shapely.geometry import LineString, Point, box
+
+from sarmission.errors import PlanningError
+from sarmission.frame import local_frame
+from sarmission.path import build_path, corner_fillet_radii, search_polyline
+from sarmission.types import (
+    Aircraft,
+    CellRoute,
+    CircleZone,
+    Grid,
+    LatLon,
+    LocalScenario,
+    LocalZone,
+    MissionSettings,
+    Phase,
+    RectangleZone,
+    Scenario,
+)
+
+FRAME = local_frame(LatLon(10.0, 110.0))
+
+
+def make_site(width_m, height_m, r_s, r_min, zones=(), airport=(-2000.0, -1500.0), step_deg=40.0):
+    """zones: ("c", cx, cy, radius, margin) or ("r", cx, cy, length, width, margin)."""
+    aircraft = Aircraft(r_s, r_min, 40.0, 50.0, 300.0, 500.0)
+    scenario = Scenario(
+        "test",
+        (LatLon(10, 110),),
+        LatLon(10, 110),
+        (),
+        aircraft,
+        mission=MissionSettings(heading_step_deg=step_deg),
+    )
+    local = []
+    for i, z in enumerate(zones):
+        if z[0] == "c":
+            _, cx, cy, radius, margin = z
+            shape = Point(cx, cy).buffer(radius)
+            source = CircleZone(f"z{i}", LatLon(10, 110), radius, margin)
+        else:
+            _, cx, cy, length, width, margin = z
+            shape = box(cx - length / 2, cy - width / 2, cx + length / 2, cy + width / 2)
+            source = RectangleZone(f"z{i}", LatLon(10, 110), length, width, 0.0, margin)
+        local.append(LocalZone(f"z{i}", source, shape, shape.buffer(margin)))
+    return LocalScenario(scenario, FRAME, box(0, 0, width_m, height_m), airport, tuple(local))
+
+
+def make_grid(site):
+    cell = 2 * site.scenario.aircraft.sensor_radius_m
+    minx, miny, maxx, maxy = site.area.bounds
+    nx, ny = math.ceil((maxx - minx) / cell), math.ceil((maxy - miny) / cell)
+    searchable = np.zeros((nx, ny), bool)
+    for i in range(nx):
+        for j in range(ny):
+            p = Point(minx + (i + 0.5) * cell, miny + (j + 0.5) * cell)
+            searchable[i, j] = site.area.contains(p) and not any(
+                z.keep_out.contains(p) for z in site.zones
+            )
+    grid = Grid(minx, miny, cell, nx, ny, searchable, np.full((nx, ny), cell * cell))
+    blocked = set()
+    for c in grid.searchable_cells():
+        for nb in ((c[0] + 1, c[1]), (c[0], c[1] + 1)):
+            if grid.is_searchable(nb):
+                seg = LineString([grid.center(c), grid.center(nb)])
+                if any(seg.intersection(z.keep_out).length > 0 for z in site.zones):
+                    blocked.add(frozenset((c, nb)))
+    return Grid(minx, miny, cell, nx, ny, searchable, grid.cell_area_m2, frozenset(blocked))
+
+
+def snake(grid, by_columns=False):
+    cells = []
+    if by_columns:
+        for i in range(grid.nx):
+            col = [(i, j) for j in range(grid.ny) if grid.searchable[i, j]]
+            cells += col if i % 2 == 0 else col[::-1]
+    else:
+        for j in range(grid.ny):
+            row = [(i, j) for i in range(grid.nx) if grid.searchable[i, j]]
+            cells += row if j % 2 == 0 else row[::-1]
+    return CellRoute("snake", tuple(cells))
+
+
+def check_path(site, grid, route, path):
+    xy = path.xy()
+    r_fly = path.min_turn_radius_m
+    assert r_fly == site.scenario.aircraft.min_turn_radius_m
+    # flyable at r_min at every corner
+    radii = corner_fillet_radii(xy)
+    assert radii.size == 0 or radii.min() >= r_fly * (1 - 1e-9), radii.min()
+    # never inside a keep-out
+    for a, b in zip(xy[:-1], xy[1:], strict=True):
+        seg = LineString([a, b])
+        for z in site.zones:
+            assert seg.intersection(z.keep_out).length < 1e-6, z.name
+    # starts and ends at the airport, phases in order
+    assert math.dist(xy[0], site.airport_xy) < 1e-6
+    assert math.dist(xy[-1], site.airport_xy) < 1e-6
+    order = {Phase.TRANSIT_OUT: 0, Phase.SEARCH: 1, Phase.TRANSIT_HOME: 2}
+    ranks = [order[p.phase] for p in path.points]
+    assert ranks == sorted(ranks)
+    assert ranks[0] == 0 and ranks[-1] == 2 and 1 in ranks
+    # every route cell is searched
+    line = search_polyline(path)
+    r_s = site.scenario.aircraft.sensor_radius_m
+    for c in set(route.cells):
+        assert line.distance(Point(grid.center(c))) <= r_s, c
+
+
+sites = st.builds(
+    # r_min kept under the turn-size rule (2 r <= sqrt(area)) of build_path
+    lambda w, h, r_s, ratio, step: (w, h, r_s, min(r_s * ratio, 0.45 * math.sqrt(w * h)), step),
+    st.floats(2000, 7000),
+    st.floats(2000, 7000),
+    st.floats(300, 800),
+    st.floats(0.2, 2.5),  # r_min / r_s: > 1 means lanes narrower than the turn diameter
+    st.sampled_from([30.0, 40.0, 45.0]),
+)
+
+
+@settings(max_examples=30, deadline=None)
+@given(sites, st.booleans())
+def test_snake_without_zones(params, by_columns):
+    w, h, r_s, r_min, step = params
+    site = make_site(w, h, r_s, r_min, step_deg=step)
+    grid = make_grid(site)
+    route = snake(grid, by_columns)
+    path = build_path(site, grid, route)
+    check_path(site, grid, route, path)
+
+
+zones = st.one_of(
+    st.builds(
+        lambda fx, fy, rad, m: ("c", fx, fy, rad, m),
+        st.floats(0.2, 0.8),
+        st.floats(0.2, 0.8),
+        st.floats(200, 1000),
+        st.floats(0, 200),
+    ),
+    st.builds(
+        lambda fx, fy, a, b, m: ("r", fx, fy, max(a, b), min(a, b), m),
+        st.floats(0.2, 0.8),
+        st.floats(0.2, 0.8),
+        st.floats(200, 2000),
+        st.floats(100, 1000),
+        st.floats(0, 200),
+    ),
+)
+
+
+@settings(max_examples=30, deadline=None)
+@given(sites, zones, st.booleans())
+def test_snake_around_a_zone(params, zone, by_columns):
+    w, h, r_s, r_min, step = params
+    kind, fx, fy, *rest = zone
+    site = make_site(w, h, r_s, r_min, [(kind, fx * w, fy * h, *rest)], step_deg=step)
+    grid = make_grid(site)
+    route = snake(grid, by_columns)
+    assume(route.cells)
+    # open problem: a cell centre (almost) on a keep-out's edge may leave no
+    # flyable way out; such cells are kept out of this property
+    margin = r_min * (1 / math.cos(math.radians(step) / 2) - 1) + 1.0
+    assume(
+        all(
+            site.zones[0].keep_out.exterior.distance(Point(grid.center(c))) > margin
+            for c in route.cells
+        )
+    )
+    path = build_path(site, grid, route)
+    check_path(site, grid, route, path)
+
+
+@settings(max_examples=20, deadline=None)
+@given(sites, st.randoms(use_true_random=False))
+def test_route_with_jumps_and_repeats(params, rnd):
+    w, h, r_s, r_min, step = params
+    site = make_site(w, h, r_s, r_min, [("c", w / 2, h / 2, 300, 50)], step_deg=step)
+    grid = make_grid(site)
+    cells = grid.searchable_cells()
+    assume(cells)
+    route = CellRoute("random", tuple(rnd.choice(cells) for _ in range(12)))
+    path = build_path(site, grid, route)
+    check_path(site, grid, route, path)
+
+
+def test_narrow_lanes_make_bulb_turns_and_sample_figures():
+    site = make_site(8000, 6000, 500, 800)
+    grid = make_grid(site)
+    route = snake(grid)
+    path = build_path(site, grid, route)
+    check_path(site, grid, route, path)
+    # 6 lanes of 7 km plus 5 bulbs; waypoints only where the heading changes
+    assert path.length_m() < 6 * 7000 + 5 * 6000 + 2 * 6000
+    assert len(path.points) < 80
+
+
+def test_corner_fillet_radii_formula():
+    # right angle with legs of 100 m: fillet 50 m; straight: inf
+    r = corner_fillet_radii([(0, 0), (100, 0), (100, 100), (100, 300)])
+    assert math.isclose(r[0], 50.0)
+    assert math.isinf(r[1])
+    assert corner_fillet_radii([(0, 0), (1, 0)]).size == 0
+
+
+def test_cell_inside_a_zone_is_a_planning_error():
+    site = make_site(4000, 4000, 500, 200, [("c", 1500, 1500, 700, 0)])
+    grid = make_grid(site)
+    with pytest.raises(PlanningError, match="inside no-fly zone"):
+        build_path(site, grid, CellRoute("bad", ((0, 0), (1, 1))))
+
+
+def test_cell_next_to_a_zone_turns_away_from_it():
+    # (2500, 2500) is 7 m outside the keep-out; the way home crosses the zone
+    site = make_site(4000, 4000, 500, 200, [("c", 2000, 2000, 700, 0)])
+    grid = make_grid(site)
+    route = CellRoute("near", ((0, 0), (2, 2)))
+    check_path(site, grid, route, build_path(site, grid, route))
+
+
+def test_empty_route_is_a_planning_error():
+    site = make_site(4000, 4000, 500, 200)
+    with pytest.raises(PlanningError, match="no cells"):
+        build_path(site, make_grid(site), CellRoute("none", ()))
+
+
+def test_huge_turn_radius_is_a_planning_error():
+    site = make_site(2000, 2000, 250, 20000)
+    grid = make_grid(site)
+    with pytest.raises(PlanningError, match="leave the area"):
+        build_path(site, grid, snake(grid))

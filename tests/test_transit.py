@@ -1,0 +1,96 @@
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, Point, box
+
+from sarmission.dubins import Pose, sample_pieces
+from sarmission.errors import PlanningError
+from sarmission.path import corner_fillet_radii, discretize, plan_radius_m
+from sarmission.transit import Airspace, TransitGraph
+
+STEP = math.radians(40)
+
+
+def _flown(air, start, end, r_fly):
+    radius = plan_radius_m(r_fly, STEP)
+    pieces = air.transit(start, end, radius)
+    xy, _ = discretize(pieces, radius, STEP)
+    return pieces, xy
+
+
+def _assert_clear(xy, keep_outs):
+    for a, b in zip(xy[:-1], xy[1:], strict=True):
+        seg = LineString([a, b])
+        for k in keep_outs:
+            assert seg.intersection(k).length < 1e-6
+
+
+def test_straight_when_clear():
+    g = TransitGraph([Point(0, 5000).buffer(500)])
+    assert g.shortest_path((0, 0), (3000, 0)) == [(0, 0), (3000, 0)]
+    air = Airspace([Point(0, 5000).buffer(500)])
+    pieces = air.transit(Pose(0, 0, 0), Pose(3000, 0, 0), 200)
+    assert [p.kind for p in pieces] == ["S"]
+    assert math.isclose(pieces[0].length_m, 3000)
+
+
+def test_visibility_path_around_a_circle():
+    zone = Point(0, 0).buffer(1000)
+    g = TransitGraph([zone], clearance_m=1.0)
+    path = g.shortest_path((-3000, 0), (3000, 0))
+    length = LineString(path).length
+    # two tangents plus the arc between the tangent points
+    tangent = math.sqrt(3000**2 - 1000**2)
+    arc = 1000 * (math.pi - 2 * math.acos(1000 / 3000))
+    assert tangent * 2 + arc - 1 < length < (tangent * 2 + arc) * 1.01
+    assert LineString(path).intersection(zone).length < 1e-6
+
+
+@pytest.mark.parametrize("r_fly", [100.0, 400.0, 1500.0])
+def test_flyable_transit_around_a_circle(r_fly):
+    zone = Point(0, 0).buffer(1000)
+    air = Airspace([zone], inner_margin_m=plan_radius_m(r_fly, STEP) - r_fly)
+    pieces, xy = _flown(air, Pose(-4000, 0, 0), Pose(4000, 0, 0), r_fly)
+    _assert_clear(xy, [zone])
+    assert corner_fillet_radii(xy).min() >= r_fly * (1 - 1e-9)
+    assert math.dist(xy[0], (-4000, 0)) < 1e-6 and math.dist(xy[-1], (4000, 0)) < 1e-6
+    # no loop: little more than the shortest way round
+    assert LineString(xy).length < 1.6 * TransitGraph([zone]).distance_m((-4000, 0), (4000, 0))
+
+
+@pytest.mark.parametrize("r_fly", [100.0, 600.0])
+def test_flyable_transit_around_a_rectangle_free_headings(r_fly):
+    zone = box(-1500, -400, 1500, 400)
+    air = Airspace([zone], inner_margin_m=plan_radius_m(r_fly, STEP) - r_fly)
+    pieces, xy = _flown(air, (-3000, 100), (3000, -100), r_fly)
+    _assert_clear(xy, [zone])
+    assert corner_fillet_radii(xy).min() >= r_fly * (1 - 1e-9)
+    dense = sample_pieces(pieces, 5.0)
+    assert LineString(dense).intersection(zone).length < 1e-6
+
+
+def test_start_inside_a_zone_is_a_planning_error():
+    air = Airspace([Point(0, 0).buffer(1000)])
+    with pytest.raises(PlanningError, match="inside a no-fly zone"):
+        air.transit((0, 0), (5000, 0), 100)
+
+
+def test_enclosed_goal_is_a_planning_error():
+    ring = Point(0, 0).buffer(3000).difference(Point(0, 0).buffer(2000))
+    air = Airspace([ring])
+    with pytest.raises(PlanningError):
+        air.transit((0, 0), (9000, 0), 100)
+
+
+def test_discretize_fillets_on_a_pure_circle():
+    from sarmission.dubins import Piece
+
+    r_fly = 300.0
+    radius = plan_radius_m(r_fly, STEP)
+    pieces = [Piece(Pose(0, 0, 0), "L", 2 * math.pi * radius, radius)]
+    xy, s = discretize(pieces, radius, STEP)
+    assert len(xy) == 10  # 9 steps of 40 degrees, closed
+    radii = corner_fillet_radii(xy)
+    assert np.all(radii >= r_fly * (1 - 1e-9))
+    assert np.all(radii <= r_fly * (1 + 1e-6))

@@ -73,6 +73,7 @@ SPEED_TYPE_AIRSPEED = 0  # DO_CHANGE_SPEED param1 (MAVLink SPEED_TYPE_AIRSPEED)
 THROTTLE_UNCHANGED = -1.0  # DO_CHANGE_SPEED param3
 HOME_ALT_M = 0.0  # maritime airports: home at sea level unless told otherwise
 _AT_AIRPORT_M = 1.0  # a path end this close to the airport is the airport
+APPROACH_GLIDE_DEG = 5.0  # steepest descent on the final leg to NAV_LAND
 
 # Commands whose item carries a position (lat/lon/alt in params 5-7).
 POSITIONED_COMMANDS = frozenset(
@@ -265,9 +266,7 @@ def _items(site: LocalScenario, points: Sequence[PathPoint]) -> list[MissionItem
     ax, ay = site.airport_xy
     nan = 0.0  # yaw param: ignored by fixed-wing autopilots (see the module docstring)
 
-    pts = list(points)
-    if pts and math.hypot(pts[0].x_m - ax, pts[0].y_m - ay) <= _AT_AIRPORT_M:
-        pts = pts[1:]
+    pts = _clear_of_airport(site, list(points))
     last_is_airport = bool(pts) and math.hypot(pts[-1].x_m - ax, pts[-1].y_m - ay) <= _AT_AIRPORT_M
 
     def speed(mps: float) -> MissionItem:
@@ -329,6 +328,53 @@ def _items(site: LocalScenario, points: Sequence[PathPoint]) -> list[MissionItem
             )
         )
     return items
+
+
+def _clear_of_airport(site: LocalScenario, pts: list[PathPoint]) -> list[PathPoint]:
+    """Drop the transit points the take-off climb and the landing approach fly instead.
+
+    After NAV_TAKEOFF the aircraft is at take-off altitude some way along the
+    runway heading: a waypoint over the airport would make it turn back. Before
+    NAV_LAND it needs a straight final: the last waypoint stays at least
+    ``transit_alt / tan(APPROACH_GLIDE_DEG)`` (and 2 r_min) out, so the
+    descent is no steeper than that glide. A point is only dropped when the
+    straight leg that replaces it is clear of every keep-out.
+    """
+    from shapely.geometry import LineString
+
+    ax, ay = site.airport_xy
+    aircraft = site.scenario.aircraft
+    r_min = aircraft.min_turn_radius_m
+    climb_out_m = 2.0 * r_min
+    final_m = max(
+        2.0 * r_min, aircraft.transit_altitude_m / math.tan(math.radians(APPROACH_GLIDE_DEG))
+    )
+    zones = [z.keep_out for z in site.zones]
+
+    def clear(p: PathPoint) -> bool:
+        leg = LineString([(ax, ay), (p.x_m, p.y_m)])
+        return all(leg.intersection(z).length < 1e-6 for z in zones)
+
+    def near(p: PathPoint, limit_m: float) -> bool:
+        return math.hypot(p.x_m - ax, p.y_m - ay) < limit_m
+
+    start = 0
+    while (
+        start < len(pts) - 1
+        and pts[start].phase == Phase.TRANSIT_OUT
+        and near(pts[start], climb_out_m)
+    ):
+        if not clear(pts[start + 1]):
+            break
+        start += 1
+    end = len(pts)
+    while (
+        end - 1 > start and pts[end - 1].phase == Phase.TRANSIT_HOME and near(pts[end - 1], final_m)
+    ):
+        if not clear(pts[end - 2]):
+            break
+        end -= 1
+    return pts[start:end]
 
 
 def _is_search_leg(a: PathPoint, b: PathPoint) -> bool:

@@ -12,14 +12,17 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from shapely.geometry import Point
+
 from sarmission.coverage import PathCoverage, path_coverage
-from sarmission.grid import build_grid
+from sarmission.errors import PlanningError
+from sarmission.grid import build_grid, keep_out_union
 from sarmission.mission import build_missions
 from sarmission.model import RouteScore, score_route
 from sarmission.path import build_path
 from sarmission.planners import get_planner, planner_names
 from sarmission.scenario import load_scenario, localize
-from sarmission.types import CellRoute, FlightPath, Grid, LocalScenario, Mission, Phase
+from sarmission.types import Cell, CellRoute, FlightPath, Grid, LocalScenario, Mission, Phase
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,8 +76,33 @@ def path_flight_time_s(site: LocalScenario, path: FlightPath) -> float:
     return total
 
 
+def unreachable_cells(site: LocalScenario, grid: Grid) -> list[Cell]:
+    """Cells whose centre is in the area and outside every zone, yet that no
+    zone-free flight from the airport reaches (enclosed by no-fly zones)."""
+    keep_out = keep_out_union(site)
+    out = []
+    for ix in range(grid.nx):
+        for iy in range(grid.ny):
+            if grid.searchable[ix, iy]:
+                continue
+            centre = Point(grid.center((ix, iy)))
+            if site.area.contains(centre) and not keep_out.intersects(centre):
+                out.append((ix, iy))
+    return out
+
+
 def plan_site(site: LocalScenario, methods: list[str]) -> PlanResult:
+    """Plan ``site`` with each method. PlanningError when part of the area
+    cannot be reached at all: a search plan must not leave it out silently."""
     grid = build_grid(site)
+    enclosed = unreachable_cells(site, grid)
+    if enclosed:
+        where = site.frame.latlon(*grid.center(enclosed[0]))
+        raise PlanningError(
+            f"{len(enclosed)} search cell(s) are enclosed by no-fly zones and cannot be reached "
+            f"from the airport (the first centred at {where.lat_deg:.5f}, {where.lon_deg:.5f})",
+            "shrink the zones' margins to open a way in, or cut that part out of the area",
+        )
     results = []
     for name in methods:
         planner = get_planner(name)

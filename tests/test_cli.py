@@ -165,3 +165,43 @@ def test_console_script_runs_as_installed():
     )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)[0]["method"] == "square"
+
+
+ENCLOSURE = "".join(
+    f'[[zones]]\nkind = "rectangle"\nname = "{name}"\ncenter_xy_km = [{x}, {y}]\n'
+    f"length_km = 120\nwidth_km = 10\nangle_deg = {angle}\n"
+    for name, x, y, angle in (
+        ("south", 500, 450, 0),
+        ("north", 500, 550, 0),
+        ("west", 450, 500, 90),
+        ("east", 550, 500, 90),
+    )
+)
+
+INFEASIBLE = {
+    "cells enclosed by zones": (scenario_text(extra=ENCLOSURE), "enclosed by no-fly zones"),
+    "turn radius too large for the area": (
+        scenario_text().replace("min_turn_radius_km = 3", "min_turn_radius_km = 300"),
+        "turn",
+    ),
+    "mission over the item limit": (
+        scenario_text(rs="10", extra="[mission]\nmax_items = 40\n"),
+        "40",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(INFEASIBLE))
+def test_infeasible_plan_is_one_line_exit_2_and_writes_nothing(case, tmp_path, capsys):
+    text, needle = INFEASIBLE[case]
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(text)
+    out_dir = tmp_path / "out"
+    code, out, err = run_cli(
+        ["plan", scenario, "--method", "trapezoidal", "--out", out_dir], capsys
+    )
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("sarmission: error: "), err
+    assert needle in lines[0], lines[0]
+    assert not out_dir.exists() or not any(out_dir.iterdir())

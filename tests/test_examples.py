@@ -1,0 +1,69 @@
+"""Every bundled example, every method: the flown path keeps the rules users rely on."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, Point
+
+from sarmission.path import corner_fillet_radii, search_polyline
+from sarmission.pipeline import plan_scenario
+from sarmission.planners import planner_names
+from sarmission.types import Phase
+
+EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.toml"))
+
+
+@pytest.fixture(scope="module", params=EXAMPLES, ids=lambda p: p.stem)
+def plan(request):
+    return plan_scenario(request.param, "all")
+
+
+def test_every_method_ran(plan):
+    assert [r.method for r in plan.results] == planner_names()
+
+
+def test_no_leg_enters_a_no_fly_zone_plus_margin(plan):
+    for r in plan.results:
+        line = LineString(r.path.xy())
+        for zone in plan.site.zones:
+            inside_m = line.intersection(zone.keep_out).length
+            assert inside_m < 1e-6, f"{r.method} flies {inside_m:.1f} m inside {zone.name}"
+
+
+def test_every_corner_flyable_at_the_minimum_turn_radius(plan):
+    r_min = plan.site.scenario.aircraft.min_turn_radius_m
+    for r in plan.results:
+        radii = corner_fillet_radii(r.path.xy())
+        assert radii.min() >= r_min * (1 - 1e-9), f"{r.method}: tightest corner {radii.min():.0f} m"
+
+
+def test_every_searchable_cell_is_within_sensor_range_of_the_search_path(plan):
+    r_s = plan.site.scenario.aircraft.sensor_radius_m
+    for r in plan.results:
+        search = search_polyline(r.path)
+        far = [
+            c
+            for c in plan.grid.searchable_cells()
+            if search.distance(Point(plan.grid.center(c))) > r_s * (1 + 1e-9)
+        ]
+        assert not far, f"{r.method} leaves cells {far} out of sensor range"
+
+
+def test_take_off_and_landing_at_the_airport(plan):
+    ax, ay = plan.site.airport_xy
+    for r in plan.results:
+        xy = r.path.xy()
+        assert np.hypot(*(xy[0] - (ax, ay))) < 1.0 and np.hypot(*(xy[-1] - (ax, ay))) < 1.0
+        phases = [p.phase for p in r.path.points]
+        assert phases[0] is Phase.TRANSIT_OUT and phases[-1] is Phase.TRANSIT_HOME
+        for mission in r.missions:
+            assert mission.items[0].command == 22  # MAV_CMD_NAV_TAKEOFF
+
+
+def test_our_optimiser_beats_every_other_method_on_j(plan):
+    by_method = {r.method: r.score.J for r in plan.results}
+    best_other = min(j for m, j in by_method.items() if m != "optimised")
+    assert by_method["optimised"] <= best_other + 1e-12

@@ -17,16 +17,18 @@ ground, crossing lanes and revisited cells are counted.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import shapely
+from pymavlink.dialects.v20 import common as mavlink
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import substring, unary_union
 from shapely.strtree import STRtree
 
 from sarmission.path import search_polyline
-from sarmission.types import FlightPath, LocalScenario
+from sarmission.types import FlightPath, LocalScenario, Mission
 
 RESEARCH_GAP_PIECES = 2
 
@@ -54,16 +56,57 @@ def searchable_region(site: LocalScenario) -> BaseGeometry:
 
 def path_coverage(site: LocalScenario, path: FlightPath) -> PathCoverage:
     """Coverage of ``site``'s searchable region by ``path``'s SEARCH part."""
+    line = search_polyline(path)
+    return _coverage(site, [] if line is None else [line])
+
+
+def mission_search_lines(site: LocalScenario, mission: Mission) -> list[LineString]:
+    """The legs ``mission`` flies at search speed, in local metres.
+
+    The builder (:mod:`sarmission.mission`) changes speed in a fixed order:
+    transit after take-off, search where the search begins, transit where it
+    ends. A leg is flown at the speed in effect when it starts, so a search run
+    begins at the waypoint reached before the search-speed change.
+    """
+    lines: list[LineString] = []
+    run: list[tuple[float, float]] = []
+    last: tuple[float, float] | None = None
+    searching = False
+    changes = 0
+    for item in mission.items:
+        if item.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+            changes += 1
+            now = changes % 2 == 0  # 1st: transit, 2nd: search, 3rd: transit, ...
+            if now and not searching:
+                run = [last] if last is not None else []
+            elif searching and not now and len(run) >= 2:
+                lines.append(LineString(run))
+            searching = now
+        elif item.command == mavlink.MAV_CMD_NAV_WAYPOINT:
+            x, y = site.frame.to_local(item.lat_deg, item.lon_deg)
+            last = (float(x), float(y))
+            if searching:
+                run.append(last)
+    if searching and len(run) >= 2:
+        lines.append(LineString(run))
+    return lines
+
+
+def mission_coverage(site: LocalScenario, missions: Sequence[Mission]) -> PathCoverage:
+    """Coverage measured on the missions as written (every sortie's search legs)."""
+    return _coverage(site, [line for m in missions for line in mission_search_lines(site, m)])
+
+
+def _coverage(site: LocalScenario, lines: list[LineString | Point]) -> PathCoverage:
     r_s = site.scenario.aircraft.sensor_radius_m
     region = searchable_region(site)
     total = float(region.area)
-    line = search_polyline(path)
-    if line is None:
+    if not lines:
         empty = Polygon()
         return PathCoverage(0.0, total, 0.0, 0.0, total, empty, empty)
-    swept = line.buffer(r_s).intersection(region)
+    swept = unary_union([line.buffer(r_s) for line in lines]).intersection(region)
     covered = float(swept.area)
-    research = _research(line, r_s).intersection(region)
+    research = _research(lines, r_s).intersection(region)
     return PathCoverage(
         covered_area_m2=covered,
         missed_area_m2=max(0.0, total - covered),
@@ -75,12 +118,19 @@ def path_coverage(site: LocalScenario, path: FlightPath) -> PathCoverage:
     )
 
 
-def _research(line: LineString | Point, r_s: float) -> BaseGeometry:
-    if line.geom_type != "LineString" or line.length <= 0.0:
+def _research(lines: Sequence[LineString | Point], r_s: float) -> BaseGeometry:
+    # Sorties follow one another in the piece list, with empty spacers between
+    # them, so ground that two sorties both sweep (the seam) counts as re-searched.
+    pieces = []
+    for line in lines:
+        if line.geom_type != "LineString" or line.length <= 0.0:
+            continue
+        n = max(1, round(line.length / (2.0 * r_s)))
+        step = line.length / n
+        pieces += [substring(line, i * step, (i + 1) * step) for i in range(n)]
+        pieces += [Point()] * (RESEARCH_GAP_PIECES + 1)
+    if not any(not p.is_empty for p in pieces):
         return Polygon()
-    n = max(1, round(line.length / (2.0 * r_s)))
-    step = line.length / n
-    pieces = [substring(line, i * step, (i + 1) * step) for i in range(n)]
     discs = shapely.buffer(pieces, r_s)
     tree = STRtree(discs)
     overlaps = []

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from shapely.geometry import Point
 
-from sarmission.coverage import PathCoverage, path_coverage
+from sarmission.coverage import PathCoverage, mission_coverage
 from sarmission.errors import PlanningError
 from sarmission.grid import build_grid, keep_out_union
 from sarmission.mission import build_missions
@@ -33,7 +33,7 @@ class MethodResult:
     route: CellRoute
     score: RouteScore  # the paper's grid-model figures, J among them
     path: FlightPath
-    coverage: PathCoverage  # measured on the flown path, not the cell route
+    coverage: PathCoverage  # measured on the missions as written, not the cell route
     missions: tuple[Mission, ...]
     path_time_s: float  # the flown path at transit / search speeds
 
@@ -112,14 +112,15 @@ def plan_site(site: LocalScenario, methods: list[str]) -> PlanResult:
             route = CellRoute(route.method, route.cells, time.perf_counter() - started, route.notes)
         score = score_route(site, grid, route)
         path = build_path(site, grid, route)
+        missions = tuple(build_missions(site, path))
         results.append(
             MethodResult(
                 method=name,
                 route=route,
                 score=score,
                 path=path,
-                coverage=path_coverage(site, path),
-                missions=tuple(build_missions(site, path)),
+                coverage=mission_coverage(site, missions),
+                missions=missions,
                 path_time_s=path_flight_time_s(site, path),
             )
         )

@@ -1,5 +1,7 @@
 import math
+from pathlib import Path
 
+import pytest
 from shapely.geometry import Point, box
 
 from sarmission.coverage import path_coverage, searchable_region
@@ -94,3 +96,21 @@ def test_built_path_covers_its_grid():
     cov = path_coverage(site, path)
     assert cov.coverage_rate > 0.98
     assert cov.swept.area == cov.covered_area_m2
+
+
+def test_coverage_of_the_written_mission_matches_the_path_it_was_built_from(tmp_path):
+    from sarmission.coverage import mission_coverage, path_coverage
+    from sarmission.pipeline import plan_scenario
+    from sarmission.readers import read_plan
+    from sarmission.writers.plan import write_plan
+
+    root = Path(__file__).resolve().parents[1]
+    plan = plan_scenario(root / "examples" / "paper_section4.toml", "paper-dp")
+    [r] = plan.results
+    on_path = path_coverage(plan.site, r.path)
+    write_plan(tmp_path / "m.plan", r.missions[0])
+    from_file = mission_coverage(plan.site, [read_plan(tmp_path / "m.plan")])
+    assert from_file.covered_area_m2 > 0
+    # the file holds the same search legs: the same swept area to a square metre per km^2
+    assert from_file.covered_area_m2 == pytest.approx(on_path.covered_area_m2, rel=1e-6)
+    assert r.coverage.covered_area_m2 == pytest.approx(from_file.covered_area_m2, rel=1e-9)

@@ -235,8 +235,11 @@ def _join(
     before = stations[i - 1][-1] if i > 0 and len(a_lane) == 1 else None
     a0, b0 = a_lane[-1], b_lane[0]
     turns = [k * math.pi / 8 for k in range(1, 16)]
+    near_m = 2.0 * radius_m
+    a_turns = turns + [h - a0.heading_rad for h in air.edge_headings(a0.xy, near_m)]
+    b_turns = turns + [h - b0.heading_rad for h in air.edge_headings(b0.xy, near_m)]
     leads = [(0.0, a0, 0)]
-    for h in turns:
+    for h in a_turns:
         pa = Pose(a0.x_m, a0.y_m, a0.heading_rad + h)
         if len(a_lane) >= 2:
             lead = _bent(air, a_lane, pa, radius_m, reach_m, at_end=True)
@@ -246,7 +249,7 @@ def _join(
             # a one-cell lane: its heading is free if the way into it can follow
             leads.append((0.0, pa, 0))
     tails = [(0.0, b0, 0)]
-    for h in turns:
+    for h in b_turns:
         pb = Pose(b0.x_m, b0.y_m, b0.heading_rad + h)
         if len(b_lane) >= 2:
             tail = _bent(air, b_lane, pb, radius_m, reach_m, at_end=False)

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import shapely
+import shapely.ops
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
@@ -188,6 +189,26 @@ class Airspace:
     def contains(self, xy: XY) -> bool:
         """True if ``xy`` is strictly inside a keep-out."""
         return self.union is not None and bool(self.union.contains(Point(xy)))
+
+    def edge_headings(self, xy: XY, within_m: float) -> list[float]:
+        """Headings (radians) along the nearest keep-out boundary, both ways, when
+        ``xy`` is within ``within_m`` of it; else none. A pose that close to a
+        zone can only leave (or be reached) nearly along its edge."""
+        if self.union is None:
+            return []
+        p = Point(xy)
+        if not shapely.dwithin(self.union, p, within_m):
+            return []
+        edge = self.union.boundary
+        q = shapely.ops.nearest_points(edge, p)[0]
+        dx, dy = xy[0] - q.x, xy[1] - q.y
+        if math.hypot(dx, dy) > 1e-6:
+            h = math.atan2(dy, dx) + math.pi / 2.0
+        else:
+            s = edge.project(p)
+            a, b = edge.interpolate(s - 1.0), edge.interpolate(s + 1.0)
+            h = math.atan2(b.y - a.y, b.x - a.x)
+        return [h, h + math.pi]
 
     def segment_clear(self, a: XY, b: XY) -> bool:
         if self.union is None:

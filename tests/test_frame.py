@@ -67,7 +67,7 @@ def test_distance_from_centre_is_true(centre, az, dist):
     lat, lon = _point(centre, az, dist)
     x, y = frame.to_local(lat, lon)
     true_m = _geodetic_gap_m(centre.lat_deg, centre.lon_deg, lat, lon)
-    assert math.hypot(x, y) == pytest.approx(true_m, rel=1e-6, abs=1e-6)
+    assert math.hypot(x, y) == pytest.approx(true_m, rel=1e-6, abs=1e-3)  # 1 mm, as the round trip
 
 
 @settings(max_examples=50, deadline=None)

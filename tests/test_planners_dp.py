@@ -130,3 +130,33 @@ def test_small_state_cap_still_covers():
 def test_registered():
     assert isinstance(get_planner("paper-dp"), PaperDP)
     assert isinstance(get_planner("classic-dp"), ClassicDP)
+
+
+def test_packed_visited_sets_and_nearest_unvisited():
+    import numpy as np
+
+    from sarmission.planners.dp import _DP, _mark, _test
+
+    site = SITES["triangle"]
+    grid = build_grid(site)
+    dp = _DP(site, grid, True, 256, 2, None)
+    n = len(dp.net.cells)
+    rng = np.random.default_rng(1)
+    dense = rng.random((5, n)) < 0.4
+    vis = np.zeros((5, (n + 7) // 8), dtype=np.uint8)
+    for cell in range(n):
+        rows = np.nonzero(dense[:, cell])[0]
+        sub = vis[rows]
+        _mark(sub, np.full(len(rows), cell))
+        vis[rows] = sub
+    cells = np.arange(n)
+    for r in range(5):
+        assert np.array_equal(_test(vis, np.full(n, r), cells), dense[r])
+    at = rng.integers(0, n, 5)
+    got = dp._nearest_unvisited(at, vis)
+    for r in range(5):
+        d = [
+            math.dist(dp.net.centres[at[r]], dp.net.centres[c]) if not dense[r, c] else math.inf
+            for c in range(n)
+        ]
+        assert d[got[r]] == pytest.approx(min(d))

@@ -204,3 +204,64 @@ def test_bound_for_a_single_cell():
     site = make_site(1, 1, (-3000.0, 0.0))
     j = model_score(site, grid, ((0, 0),))
     assert lower_bound_J(site, grid) == pytest.approx(j)
+
+
+# --------------------------------------------------------------------------
+# Long routes: window by window.
+
+
+def _long_case():
+    mask = np.ones((20, 18), dtype=bool)  # 340 cells: more than FULL_MAX_CELLS
+    mask[5:8, 4:9] = False
+    return make_grid(mask), make_site(20, 18, (-3000.0, -2000.0))
+
+
+def test_window_moves_and_span_are_exact():
+    grid, site = _long_case()
+    route = list(TrapezoidalPattern().plan(site, grid).cells)
+    delta = _Delta(site, grid)
+    lo, width = 100, 40
+    delta.prepare(route, lo, lo + width)
+    sub = route[lo : lo + width]
+    xy = np.array([grid.center(c) for c in sub])
+    ends = np.array([grid.center(route[lo - 1]), grid.center(route[lo + width])])
+    moves = _candidates(sub, xy, ends, 300)
+    j0 = model_score(site, grid, route)
+    for row in moves[::7]:
+        kind, i, j, k, flip = (int(v) for v in row)
+        shifted = (kind, i + lo, j + lo if kind == 0 else j, k + lo if kind == 1 else k, flip)
+        trial = _apply(route, shifted)
+        assert delta.delta(shifted) == pytest.approx(model_score(site, grid, trial) - j0, abs=1e-12)
+    a, b, c = lo + 3, lo + 11, lo + 30
+    kicked = route[:a] + route[b:c] + route[a:b] + route[c:]
+    change = delta.span(kicked, a, c + 1) - delta.span(route, a, c + 1)
+    assert change == pytest.approx(model_score(site, grid, kicked) - j0, abs=1e-12)
+
+
+def test_long_route_search_is_never_worse_and_keeps_every_cell():
+    grid, site = _long_case()
+    search = LocalSearch(time_budget_s=60.0, max_evaluations=4000, starts=("square", "trapezoidal"))
+    route = search.plan(site, grid)
+    assert Counter(route.cells) == Counter(grid.searchable_cells())
+    start = min(
+        model_score(site, grid, p.plan(site, grid).cells)
+        for p in (SquarePattern(), TrapezoidalPattern())
+    )
+    j = model_score(site, grid, route.cells)
+    assert j <= start + 1e-12
+    assert f"reached J={j:.4f}" in route.notes
+    again = LocalSearch(
+        time_budget_s=60.0, max_evaluations=4000, starts=("square", "trapezoidal")
+    ).plan(site, grid)
+    assert again.cells == route.cells  # reproducible under an evaluation cap
+
+
+def test_long_route_search_with_another_objective():
+    grid, site = _long_case()
+    search = LocalSearch(
+        time_budget_s=60.0, max_evaluations=200, starts=("trapezoidal",), objective=length_km
+    )
+    route = search.plan(site, grid)
+    start = length_km(site, grid, TrapezoidalPattern().plan(site, grid).cells)
+    assert length_km(site, grid, route.cells) <= start + 1e-9
+    assert set(route.cells) == set(grid.searchable_cells())

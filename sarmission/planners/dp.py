@@ -4,11 +4,11 @@ Both planners grow routes one cell per step from the searchable cell nearest
 the airport (step 4). A layer holds, per grid cell, the best partial route
 that ends there after ``step`` cells: the paper's Point, here a row of numpy
 arrays (cell, previous cell, incoming direction = the paper's velocity,
-PerIndex J, traceback index, visited set, parent row = Pre-Point). A state
-moves to every cell of its connected domain (:meth:`Grid.neighbors`; moving to
-a visited cell is a re-search), and, when none of those is unvisited, may
-also jump by zone-free transit to the nearest unvisited cell (so disconnected
-searchable parts are still covered). A route is complete when it has visited
+PerIndex J, traceback index, visited set as packed bits, parent row =
+Pre-Point). A state moves to every cell of its connected domain
+(:meth:`Grid.neighbors`; moving to a visited cell is a re-search), and, when
+none of those is unvisited, may also jump by zone-free transit to the nearest
+unvisited cell (so disconnected searchable parts are still covered). A route is complete when it has visited
 every searchable cell; its final J adds the last cell's terms and the flight
 home (step 10), and the best complete route is the answer.
 
@@ -193,8 +193,8 @@ class _DP:
         first = np.array([True])
         jsum = np.array([m.start_cost(start_cell)])
         tb = np.array([0], dtype=np.int64)
-        vis = np.zeros((1, n), dtype=bool)
-        vis[0, s0] = True
+        vis = np.zeros((1, (n + 7) // 8), dtype=np.uint8)  # visited sets, packed bits
+        _mark(vis, np.array([s0]))
         nvis = np.array([1])
         rem = np.array([float(net.gain.sum() - net.gain[s0])])
         layers: list[tuple[np.ndarray, np.ndarray]] = [(cur, np.array([-1]))]
@@ -207,7 +207,7 @@ class _DP:
             nb = net.nbr[cur]
             src, k = np.nonzero(nb >= 0)
             nxt = nb[src, k]
-            seen = vis[src, nxt]
+            seen = _test(vis, src, nxt)
             slow = code[src] == _SLOW
             term = net.term[cur[src], np.minimum(code[src], _FREE), k]
             inc = (
@@ -220,17 +220,13 @@ class _DP:
                     prev[src[i]], cur[src[i]], nxt[i], first[src[i]], seen[i]
                 )
             sides = net.side[cur[src], k]
-            z = np.where(sides < 0, True, vis[src[:, None], np.maximum(sides, 0)]).sum(1)
+            z = np.where(sides < 0, True, _test(vis, src[:, None], np.maximum(sides, 0))).sum(1)
             new_code = k.copy()
             # a jump to the nearest unvisited cell when the connected domain holds none
-            open_nb = (nb >= 0) & ~vis[np.arange(s)[:, None], np.maximum(nb, 0)]
+            open_nb = (nb >= 0) & ~_test(vis, np.arange(s)[:, None], np.maximum(nb, 0))
             jumpers = np.nonzero(~open_nb.any(1))[0]
             if len(jumpers):
-                d2 = (net.centres[None, :, 0] - net.centres[cur[jumpers], None, 0]) ** 2 + (
-                    net.centres[None, :, 1] - net.centres[cur[jumpers], None, 1]
-                ) ** 2
-                d2[vis[jumpers]] = np.inf
-                targets = np.argmin(d2, axis=1)
+                targets = self._nearest_unvisited(cur[jumpers], vis[jumpers])
                 j_inc = np.array(
                     [
                         self._step_scalar(prev[r], cur[r], t, first[r], False)
@@ -268,8 +264,8 @@ class _DP:
             code, first = new_code[keep], ~seen[keep]
             jsum, tb, nvis, rem = jn[keep], tbn[keep], nvn[keep], remn[keep]
             vis = vis[src_k]
-            vis[np.arange(len(keep)), cur] = True
-            layers.append((cur, src_k))
+            _mark(vis, cur)
+            layers.append((cur.astype(np.int32), src_k.astype(np.int32)))
         if best_at is None:
             route = self._fallback(layers, jsum, rem)
             return route, "max_steps reached: completed by transits", math.nan
@@ -305,6 +301,20 @@ class _DP:
             keep = keep[rank[: self.max_states]]
         return np.sort(keep)
 
+    def _nearest_unvisited(self, at: np.ndarray, vis: np.ndarray) -> np.ndarray:
+        """Per row, the unvisited cell nearest cell ``at`` (first by number on a tie)."""
+        n = len(self.net.cells)
+        cx, cy = self.net.centres[:, 0], self.net.centres[:, 1]
+        out = np.empty(len(at), dtype=np.int64)
+        step = max(1, (1 << 22) // n)  # rows per chunk: a few MB of distances at a time
+        for lo in range(0, len(at), step):
+            a = at[lo : lo + step]
+            d2 = (cx[None, :] - cx[a, None]) ** 2 + (cy[None, :] - cy[a, None]) ** 2
+            seen = np.unpackbits(vis[lo : lo + step], axis=1, count=n, bitorder="little")
+            d2[seen.astype(bool)] = np.inf
+            out[lo : lo + step] = np.argmin(d2, axis=1)
+        return out
+
     def _trace(self, layers, layer: int, row: int) -> tuple[Cell, ...]:
         out = []
         while layer >= 0:
@@ -317,14 +327,27 @@ class _DP:
     def _fallback(self, layers, jsum, rem) -> tuple[Cell, ...]:
         row = int(np.argmin(jsum + rem))
         route = list(self._trace(layers, len(layers) - 1, row))
-        seen = set(route)
-        todo = [c for c in self.net.cells if c not in seen]
-        while todo:
-            x, y = self.grid.center(route[-1])
-            nxt = min(todo, key=lambda c: math.dist((x, y), self.grid.center(c)))
-            route.append(nxt)
-            todo.remove(nxt)
+        number = {c: i for i, c in enumerate(self.net.cells)}
+        todo = np.ones(len(self.net.cells), dtype=bool)
+        todo[[number[c] for c in route]] = False
+        cx, cy = self.net.centres[:, 0], self.net.centres[:, 1]
+        at = number[route[-1]]
+        for _ in range(int(todo.sum())):
+            d = np.where(todo, np.hypot(cx - cx[at], cy - cy[at]), np.inf)
+            at = int(np.argmin(d))
+            route.append(self.net.cells[at])
+            todo[at] = False
         return tuple(route)
+
+
+def _test(vis: np.ndarray, row: np.ndarray, cell: np.ndarray) -> np.ndarray:
+    """Whether ``cell`` is in visited set ``row`` (packed bits, little bit order)."""
+    return ((vis[row, cell >> 3] >> (cell & 7)) & 1).astype(bool)
+
+
+def _mark(vis: np.ndarray, cell: np.ndarray) -> None:
+    """Add ``cell[r]`` to visited set ``r`` for every row, in place."""
+    vis[np.arange(len(cell)), cell >> 3] |= (1 << (cell & 7)).astype(np.uint8)
 
 
 class _DPPlanner:

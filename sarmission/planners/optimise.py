@@ -46,12 +46,22 @@ def model_J(site: LocalScenario, grid: Grid, cells: tuple[Cell, ...]) -> float:
 
 
 _REV, _OR, _DROP = 0, 1, 2
+FULL_MAX_CELLS = 300  # longer routes are searched window by window
+WINDOW_CELLS = 120  # route positions per window (moves stay inside one)
+WINDOW_CANDIDATES = 2000  # moves priced per window descent step at most
 
 
 def _candidates(route: list[Cell], xy: np.ndarray, airport: np.ndarray, limit: int) -> np.ndarray:
-    """Up to ``limit`` moves, as rows (kind, i, j, k, flip), by change in straight-line length."""
+    """Up to ``limit`` moves, as rows (kind, i, j, k, flip), by change in straight-line length.
+
+    ``airport`` is the point both ends of the route fly to, or a [2, 2] array of
+    the point before the first cell and the point after the last (a window of
+    a longer route). Memory grows as len(route)^2: call it on at most a few
+    hundred cells.
+    """
     n = len(route)
-    pts = np.vstack([airport, xy, airport])
+    ends = np.asarray(airport, dtype=float).reshape(-1, 2)
+    pts = np.vstack([ends[0], xy, ends[-1]])
     dist = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
     edge = dist[np.arange(n + 1), np.arange(1, n + 2)]
     deltas: list[np.ndarray] = []
@@ -178,17 +188,42 @@ class _Delta:
             self._edge[key] = hit
         return hit
 
-    def prepare(self, route: list[Cell]) -> None:
-        """Cache per-position terms of ``route`` (call before :meth:`delta`)."""
+    def prepare(self, route: list[Cell], lo: int = 0, hi: int | None = None) -> None:
+        """Cache per-position terms of ``route`` (call before :meth:`delta`).
+
+        Moves priced afterwards must lie within positions ``lo`` .. ``hi`` - 1
+        (default: the whole route); the cache costs O(hi - lo).
+        """
         self.route = route
         self.n = len(route)
         ext = [None, *route, None]
         self.ext = ext
+        hi = self.n if hi is None else min(hi, self.n)
         swap = [0.0]
-        for p in range(1, self.n + 1):
+        for p in range(lo + 1, hi + 1):
             prev, cur, nxt = ext[p - 1], ext[p], ext[p + 1]
             swap.append(swap[-1] + self.cell(nxt, cur, prev) - self.cell(prev, cur, nxt))
-        self.swap = swap  # swap[p] - swap[q] = reversal gain of route[q..p-1]
+        self.swap_lo = lo
+        self.swap = swap  # swap[p - lo] - swap[q - lo] = reversal gain of route[q..p-1]
+
+    def span(self, route: list[Cell], lo: int, hi: int) -> float:
+        """J of the edges between padded positions lo .. hi and of the cells at
+        lo .. hi, padded meaning ``[None, *route, None]`` (None: the airport).
+        A change confined to route positions lo .. hi - 2 changes J by exactly
+        the change of this sum (for routes that repeat no cell)."""
+        n = len(route)
+
+        def at(p: int) -> Cell | None:
+            return route[p - 1] if 1 <= p <= n else None
+
+        total = 0.0
+        for p in range(max(lo, 0), min(hi, n + 1) + 1):
+            c = at(p)
+            if p < hi:
+                total += self.edge(c, at(p + 1))
+            if c is not None:
+                total += self.cell(at(p - 1), c, at(p + 1))
+        return total
 
     def _cells_delta(self, new_nb: dict) -> float:
         ext = self.ext
@@ -210,7 +245,8 @@ class _Delta:
             if b is not None:
                 nb[b] = (j + 1, (ci, ext[j + 3]))
             # cells strictly inside the segment keep their neighbours, swapped
-            inside = self.swap[j] - self.swap[i + 1] if j > i + 1 else 0.0
+            lo = self.swap_lo
+            inside = self.swap[j - lo] - self.swap[i + 1 - lo] if j > i + 1 else 0.0
             return d + inside + self._cells_delta(nb)
         # or-opt: route[i .. i+L-1] moved onto edge k (between ext[k] and ext[k+1])
         length = j
@@ -347,7 +383,11 @@ class LocalSearch:
         """Descent with seeded kicks from ``route`` (of J ``j_route``).
 
         Returns the best route, its J (scored whole) and the moves priced.
+        Routes of more than ``FULL_MAX_CELLS`` positions go to
+        :meth:`improve_windowed`.
         """
+        if len(route) > FULL_MAX_CELLS:
+            return self.improve_windowed(site, grid, route, j_route)
         started = time.perf_counter()
         rng = np.random.default_rng(self.seed)
         airport = np.asarray(site.airport_xy, dtype=float)
@@ -400,6 +440,113 @@ class LocalSearch:
                 current = _kick(best, rng)
                 evaluations += 1
                 j_current = self._score(site, grid, current)
+        return best, j_best, evaluations
+
+    def improve_windowed(
+        self, site: LocalScenario, grid: Grid, route: list[Cell], j_route: float
+    ) -> tuple[list[Cell], float, int]:
+        """:meth:`improve` for long routes, in O(len(route)) memory.
+
+        Moves are drawn from a window of ``WINDOW_CELLS`` consecutive positions
+        (the cells just outside it stay fixed), so generating them costs
+        O(WINDOW_CELLS^2) instead of O(n^2) and pricing one stays O(1). Windows
+        overlap by half and are swept from the start of the route to its end
+        until a sweep improves nothing; then a window of the best route gets a
+        double bridge kick and is descended again, kept only if J went down.
+        """
+        started = time.perf_counter()
+        rng = np.random.default_rng(self.seed)
+        airport = np.asarray(site.airport_xy, dtype=float)
+        fast = _Delta(site, grid) if self.objective is model_J else None
+        if len(set(route)) < len(route):
+            fast = None  # repeats: every trial is scored whole (no drop across windows)
+        n, width = len(route), WINDOW_CELLS
+        stride = width // 2
+        starts = list(range(0, n - width + 1, stride))
+        if starts[-1] != n - width:
+            starts.append(n - width)
+        evaluations = 0
+        stale_kicks = 0
+
+        def out_of_budget() -> bool:
+            return (
+                stale_kicks > self.patience * len(starts)
+                or evaluations >= self.max_evaluations
+                or time.perf_counter() - started >= self.time_budget_s
+            )
+
+        def descend(current: list[Cell], j_current: float, lo: int):
+            """First-improvement descent inside positions lo .. lo + width - 1."""
+            nonlocal evaluations
+            improved = False
+            while not out_of_budget():
+                sub = current[lo : lo + width]
+                xy = np.array([grid.center(c) for c in sub], dtype=float)
+                before = grid.center(current[lo - 1]) if lo > 0 else airport
+                after = grid.center(current[lo + width]) if lo + width < n else airport
+                ends = np.array([before, after], dtype=float)
+                limit = min(self.max_candidates, WINDOW_CANDIDATES)
+                moves = _candidates(sub, xy, ends, limit)
+                moves[:, 1] += lo
+                moves[:, 3] += np.where(moves[:, 0] == _OR, lo, 0)
+                moves[:, 2] += np.where(moves[:, 0] == _REV, lo, 0)
+                if fast is not None:
+                    fast.prepare(current, lo, lo + width)
+                step = False
+                for move in moves:
+                    if evaluations >= self.max_evaluations or (
+                        evaluations % 256 == 0 and out_of_budget()
+                    ):
+                        break
+                    evaluations += 1
+                    if fast is not None:
+                        gain = fast.delta(move)
+                        if gain < -1e-12:
+                            current, j_current, step = _apply(current, move), j_current + gain, True
+                            break
+                    else:
+                        trial = _apply(current, move)
+                        j_trial = self._score(site, grid, trial)
+                        if j_trial < j_current - 1e-12:
+                            current, j_current, step = trial, j_trial, True
+                            break
+                if not step:
+                    break
+                improved = True
+            return current, j_current, improved
+
+        current, j_current = list(route), j_route
+        while not out_of_budget():
+            any_gain = False
+            for lo in starts:
+                if out_of_budget():
+                    break
+                current, j_current, gain = descend(current, j_current, lo)
+                any_gain |= gain
+            if not any_gain:
+                break
+        best, j_best = current, j_current
+        while not out_of_budget():
+            at = int(rng.integers(len(starts)))
+            lo = starts[at]
+            a, b, c = sorted(int(x) for x in rng.choice(np.arange(1, width), 3, replace=False))
+            a, b, c = lo + a, lo + b, lo + c
+            current = best[:a] + best[b:c] + best[a:b] + best[c:]
+            evaluations += 1
+            if fast is not None:
+                j_current = j_best + fast.span(current, a, c + 1) - fast.span(best, a, c + 1)
+            else:
+                j_current = self._score(site, grid, current)
+            for near in starts[max(at - 1, 0) : at + 2]:
+                current, j_current, _ = descend(current, j_current, near)
+            if j_current < j_best - 1e-12:
+                best, j_best = current, j_current
+                stale_kicks = 0
+            else:
+                stale_kicks += 1
+        j_best = self._score(site, grid, best)  # no drift from summed gains
+        if j_best > j_route:  # only rounding could do this: never return worse than the start
+            return list(route), j_route, evaluations
         return best, j_best, evaluations
 
 

@@ -8,9 +8,10 @@ PerIndex J, traceback index, visited set as packed bits, parent row =
 Pre-Point). A state moves to every cell of its connected domain
 (:meth:`Grid.neighbors`; moving to a visited cell is a re-search), and, when
 none of those is unvisited, may also jump by zone-free transit to the nearest
-unvisited cell (so disconnected searchable parts are still covered). A route is complete when it has visited
-every searchable cell; its final J adds the last cell's terms and the flight
-home (step 10), and the best complete route is the answer.
+unvisited cell (so disconnected searchable parts are still covered). A route
+is complete when it has visited every searchable cell; its final J adds the
+last cell's terms and the flight home (step 10), and the best complete route
+is the answer.
 
 PerIndex is the J of :mod:`sarmission.model` summed step by step
 (:meth:`CostModel.start_cost` / ``step_cost`` / ``finish_cost``), so the DP

@@ -13,6 +13,8 @@ from shapely.geometry import box as shapely_box
 
 from sarmission.errors import PlanningError
 from sarmission.frame import local_frame
+from sarmission.model import cost_model, score_route
+from sarmission.path import build_path
 from sarmission.planners import get_planner
 from sarmission.planners.patterns import (
     ALL_CORNERS,
@@ -24,15 +26,31 @@ from sarmission.planners.patterns import (
     lane_candidates,
     lane_route,
     spiral_route,
+    turn_radius_m,
 )
-from sarmission.types import Aircraft, Grid, LatLon, LocalScenario, Scenario
+from sarmission.types import (
+    Aircraft,
+    CellRoute,
+    Grid,
+    LatLon,
+    LocalScenario,
+    MissionSettings,
+    Scenario,
+)
 
 CELL_M = 2000.0
 
 
-def make_site(nx: int, ny: int, airport_xy: tuple[float, float]) -> LocalScenario:
+def make_site(
+    nx: int,
+    ny: int,
+    airport_xy: tuple[float, float],
+    cell_m: float = CELL_M,
+    min_turn_radius_m: float = 500.0,
+    turn_radius_factor: float = 1.0,
+) -> LocalScenario:
     frame = local_frame(LatLon(0.0, 0.0))
-    w, h = nx * CELL_M, ny * CELL_M
+    w, h = nx * cell_m, ny * cell_m
     ring = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]
     scenario = Scenario(
         name="test",
@@ -40,13 +58,14 @@ def make_site(nx: int, ny: int, airport_xy: tuple[float, float]) -> LocalScenari
         airport=frame.latlon(*airport_xy),
         zones=(),
         aircraft=Aircraft(
-            sensor_radius_m=CELL_M / 2,
-            min_turn_radius_m=500.0,
+            sensor_radius_m=cell_m / 2,
+            min_turn_radius_m=min_turn_radius_m,
             search_speed_mps=50.0,
             transit_speed_mps=60.0,
             search_altitude_m=300.0,
             transit_altitude_m=500.0,
         ),
+        mission=MissionSettings(turn_radius_factor=turn_radius_factor),
     )
     return LocalScenario(
         scenario=scenario,
@@ -57,17 +76,17 @@ def make_site(nx: int, ny: int, airport_xy: tuple[float, float]) -> LocalScenari
     )
 
 
-def make_grid(searchable: np.ndarray) -> Grid:
+def make_grid(searchable: np.ndarray, cell_m: float = CELL_M) -> Grid:
     searchable = np.asarray(searchable, dtype=bool)
     nx, ny = searchable.shape
     return Grid(
         origin_x_m=0.0,
         origin_y_m=0.0,
-        cell_size_m=CELL_M,
+        cell_size_m=cell_m,
         nx=nx,
         ny=ny,
         searchable=searchable,
-        cell_area_m2=searchable * CELL_M**2,
+        cell_area_m2=searchable * cell_m**2,
     )
 
 
@@ -195,8 +214,6 @@ def test_registered_names():
 @settings(max_examples=25, deadline=None)
 @given(holed_grids())
 def test_best_lanes_is_no_worse_than_trapezoidal(case):
-    from sarmission.model import score_route
-
     grid, site = case
     lanes = BestLanes().plan(site, grid)
     assert Counter(lanes.cells) == Counter(grid.searchable_cells())
@@ -211,3 +228,102 @@ def test_lane_candidates_are_distinct():
     routes = [cells for _, cells in lane_candidates(grid)]
     assert len(routes) == len(set(routes))
     assert len(routes) >= 8  # two orientations x four corners at least
+
+
+# --------------------------------------------------------------------------
+# Narrow lanes: lane spacing 2 r_s below the turn diameter 2 r_min.
+
+NARROW_CELL_M = 500.0  # r_s = 250 m
+
+
+def grid_j_choice(site: LocalScenario, grid: Grid) -> tuple[str, tuple]:
+    """BestLanes before narrow lanes were handled: least grid J, first on a tie."""
+    return min(lane_candidates(grid), key=lambda c: score_route(site, grid, CellRoute("x", c[1])).J)
+
+
+def flown_m(site: LocalScenario, grid: Grid, cells) -> float:
+    return build_path(site, grid, CellRoute("x", tuple(cells))).length_m()
+
+
+def narrow_rectangle(r_min_m: float, factor: float = 1.0) -> tuple[LocalScenario, Grid]:
+    """10 x 6 km, zone-free, 500 m lanes, airport off the south-west corner."""
+    site = make_site(20, 12, (-2000.0, -2000.0), NARROW_CELL_M, r_min_m, turn_radius_factor=factor)
+    return site, make_grid(np.ones((20, 12)), NARROW_CELL_M)
+
+
+@pytest.mark.parametrize(
+    "r_min_m,factor",
+    [(300.0, 1.0), (600.0, 1.0), (1000.0, 1.0), (400.0, 1.5)],
+    ids=["r1.2rs", "r2.4rs", "r4rs", "r1.6rs_x1.5"],
+)
+def test_narrow_lanes_pick_a_skip_lane_order_that_flies_shorter(r_min_m, factor):
+    site, grid = narrow_rectangle(r_min_m, factor)
+    assert 2 * turn_radius_m(site) > grid.cell_size_m
+    route = BestLanes().plan(site, grid)
+    assert Counter(route.cells) == Counter(grid.searchable_cells())
+    assert not route.notes.startswith("boustrophedon")
+    plain = {
+        lane_route(grid, corner, along_x, "boustrophedon")
+        for corner in ALL_CORNERS
+        for along_x in (True, False)
+    }
+    assert route.cells not in plain
+    chosen_m = flown_m(site, grid, route.cells)
+    best_plain_m = min(flown_m(site, grid, cells) for cells in plain)
+    assert chosen_m < best_plain_m
+    assert f"flown {chosen_m / 1000:.1f} km" in route.notes
+    assert "shorter than boustrophedon" in route.notes
+
+
+def test_narrow_lanes_rank_by_j_with_the_flown_length():
+    site, grid = narrow_rectangle(600.0)
+    route = BestLanes().plan(site, grid)
+    k1 = cost_model(site, grid).k1_per_m
+
+    def j_flown(cells) -> float:
+        score = score_route(site, grid, CellRoute("x", cells))
+        return score.J + k1 * (flown_m(site, grid, cells) - score.length_m)
+
+    best = min(j_flown(cells) for _, cells in lane_candidates(grid))
+    assert j_flown(route.cells) == pytest.approx(best, abs=1e-12)
+    # the grid model alone would keep the plain order: it does not see the bulb turns
+    assert grid_j_choice(site, grid)[0].startswith("boustrophedon")
+
+
+@pytest.mark.parametrize("r_min_m", [100.0, 200.0, 250.0])
+def test_wide_lanes_keep_the_grid_j_choice(r_min_m):
+    site, grid = narrow_rectangle(r_min_m)  # 2 r_min <= 500 m lane spacing
+    route = BestLanes().plan(site, grid)
+    label, cells = grid_j_choice(site, grid)
+    assert route.cells == cells
+    assert route.notes.startswith(label)
+    assert "flown" not in route.notes
+
+
+@settings(max_examples=20, deadline=None)
+@given(holed_grids())
+def test_best_lanes_with_turns_wider_than_the_cell_equals_the_grid_j_choice(case):
+    grid, site = case  # r_min 500 m < r_s 1000 m
+    assert BestLanes().plan(site, grid).cells == grid_j_choice(site, grid)[1]
+
+
+@settings(max_examples=15, deadline=None)
+@given(holed_grids(), st.sampled_from([1200.0, 2500.0]))
+def test_narrow_lanes_visit_every_searchable_cell_once(case, r_min_m):
+    grid, wide = case
+    nx, ny = grid.nx, grid.ny
+    site = make_site(nx, ny, wide.airport_xy, min_turn_radius_m=r_min_m)
+    route = BestLanes().plan(site, grid)
+    assert Counter(route.cells) == Counter(grid.searchable_cells())
+    if "could not be built" in route.notes:  # turns too large for the area: grid J decides
+        assert route.cells == grid_j_choice(site, grid)[1]
+
+
+def test_narrow_lanes_fall_back_to_grid_j_when_no_path_can_be_built():
+    site = make_site(2, 2, (-1000.0, -1000.0), min_turn_radius_m=3000.0)  # 6 km turns, 4 km area
+    grid = make_grid(np.ones((2, 2)))
+    with pytest.raises(PlanningError):
+        flown_m(site, grid, grid.searchable_cells())
+    route = BestLanes().plan(site, grid)
+    assert route.cells == grid_j_choice(site, grid)[1]
+    assert "no candidate's path could be built" in route.notes

@@ -5,7 +5,8 @@
 * :class:`TrapezoidalPattern` ("trapezoidal", Figure 12): parallel tracks
   (boustrophedon) along the area's longer side from the corner nearest the airport.
 * :class:`BestLanes` ("lanes", our own): every lane orientation, start corner and
-  lane order, each scored by :func:`sarmission.model.score_route`, best J kept.
+  lane order, each scored by :func:`sarmission.model.score_route`, best J kept;
+  when lanes are closer than a turn's diameter, J counts the flown length.
 
 All work on the bounding box of the searchable cells; a cell that is not
 searchable (outside the area, inside a keep-out) is skipped, so the route jumps
@@ -232,10 +233,20 @@ class TrapezoidalPattern:
         )
 
 
-def lane_candidates(
-    grid: Grid, orders: tuple[str, ...] = LANE_ORDERS
-) -> Iterator[tuple[str, tuple[Cell, ...]]]:
-    """Every (description, route) over both orientations, four corners and ``orders``."""
+@dataclass(frozen=True)
+class LaneSpec:
+    """How a lane route is laid out: lane order, orientation and start corner."""
+
+    order: str
+    along_x: bool
+    corner: Corner
+
+    def label(self) -> str:
+        return f"{self.order} lanes along {'x' if self.along_x else 'y'} from {self.corner.label()}"
+
+
+def _lane_specs(grid: Grid, orders: tuple[str, ...]) -> Iterator[tuple[LaneSpec, tuple[Cell, ...]]]:
+    """Every distinct lane route, first layout found for each."""
     seen: set[tuple[Cell, ...]] = set()
     for along_x in (True, False):
         for corner in ALL_CORNERS:
@@ -244,17 +255,52 @@ def lane_candidates(
                 if cells in seen:
                     continue
                 seen.add(cells)
-                yield (
-                    f"{order} lanes along {'x' if along_x else 'y'} from {corner.label()}",
-                    cells,
-                )
+                yield LaneSpec(order, along_x, corner), cells
+
+
+def lane_candidates(
+    grid: Grid, orders: tuple[str, ...] = LANE_ORDERS
+) -> Iterator[tuple[str, tuple[Cell, ...]]]:
+    """Every (description, route) over both orientations, four corners and ``orders``."""
+    for spec, cells in _lane_specs(grid, orders):
+        yield spec.label(), cells
+
+
+def turn_radius_m(site: LocalScenario) -> float:
+    """The radius turns are flown at: r_min * turn_radius_factor (metres)."""
+    return site.scenario.aircraft.min_turn_radius_m * site.scenario.mission.turn_radius_factor
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    spec: LaneSpec
+    cells: tuple[Cell, ...]
+    j: float  # the grid model's J
+    grid_length_m: float  # the grid model's l_f
+    flown_length_m: float = math.nan  # build_path's length; NaN: not built or not buildable
 
 
 class BestLanes:
     """Our own: the best-J lane route over orientations, start corners and lane orders.
 
-    Each candidate of :func:`lane_candidates` is scored with
-    :func:`sarmission.model.score_route`; the lowest J wins (first found on a tie).
+    Each candidate of :func:`lane_candidates` (2 orientations x 4 corners x
+    ``orders``) is scored with :func:`sarmission.model.score_route`; the lowest
+    J wins (first found on a tie).
+
+    Narrow lanes: when the turn diameter 2 r (r = r_min * turn_radius_factor)
+    exceeds the lane spacing 2 r_s (``grid.cell_size_m``), a turn to the next
+    lane cannot be a plain U; the path stage flies a bulb (omega) turn, which the
+    grid model counts as one 2 r_s step. Then a skip-lane order (``snake``,
+    ``racetrack``), whose turns span two lanes or half the area, can fly much
+    shorter although its grid J is higher. So in that case every candidate's path
+    is built (:func:`sarmission.path.build_path`) and candidates are ranked by
+    the J they would have with the flown length,
+    J + k1 * (flown length - grid-model length), k1 the cost model's; a
+    candidate whose path cannot be built (PlanningError) is skipped, and if none
+    can be, the grid J decides. ``CellRoute.notes`` then names the chosen
+    layout, its flown length and how much shorter it flies than the
+    boustrophedon (plain U-order) route of the same orientation and corner.
+    When 2 r <= 2 r_s the grid J alone decides, as in the paper's examples.
     """
 
     name = "lanes"
@@ -266,17 +312,75 @@ class BestLanes:
         from sarmission.model import score_route
 
         started = time.perf_counter()
-        best: tuple[float, str, tuple[Cell, ...]] | None = None
-        count = 0
-        for label, cells in lane_candidates(grid, self.orders):
-            count += 1
-            j = score_route(site, grid, CellRoute(self.name, cells)).J
-            if best is None or j < best[0]:
-                best = (j, label, cells)
-        assert best is not None  # _box raised if the grid was empty
+        candidates = []
+        for spec, cells in _lane_specs(grid, self.orders):
+            score = score_route(site, grid, CellRoute(self.name, cells))
+            candidates.append(_Candidate(spec, cells, score.J, score.length_m))
+        assert candidates  # _box raised if the grid was empty
+        best = min(candidates, key=lambda c: c.j)
+        notes = f"{best.spec.label()}; best of {len(candidates)} lane routes, J={best.j:.4f}"
+        r_turn = turn_radius_m(site)
+        if 2.0 * r_turn > grid.cell_size_m:
+            best, notes = self._by_flown_length(site, grid, candidates, best, r_turn)
         return CellRoute(
             method=self.name,
-            cells=best[2],
+            cells=best.cells,
             plan_time_s=time.perf_counter() - started,
-            notes=f"{best[1]}; best of {count} lane routes, J={best[0]:.4f}",
+            notes=notes,
         )
+
+    def _by_flown_length(
+        self,
+        site: LocalScenario,
+        grid: Grid,
+        candidates: list[_Candidate],
+        by_grid: _Candidate,
+        r_turn: float,
+    ) -> tuple[_Candidate, str]:
+        """The candidate of least J with the flown length, and its notes."""
+        from sarmission.model import cost_model
+        from sarmission.path import build_path
+
+        why = (
+            f"turn diameter {2 * r_turn:.0f} m > lane spacing {grid.cell_size_m:.0f} m, "
+            "ranked by J with the flown length"
+        )
+        built = []
+        for c in candidates:
+            try:
+                path = build_path(site, grid, CellRoute(self.name, c.cells))
+            except PlanningError:
+                continue
+            built.append(_Candidate(c.spec, c.cells, c.j, c.grid_length_m, path.length_m()))
+        if not built:
+            return by_grid, (
+                f"{by_grid.spec.label()}; best of {len(candidates)} lane routes, "
+                f"J={by_grid.j:.4f}; {why}, but no candidate's path could be built"
+            )
+        k1 = cost_model(site, grid).k1_per_m
+
+        def j_flown(c: _Candidate) -> float:
+            return c.j + k1 * (c.flown_length_m - c.grid_length_m)
+
+        best = min(built, key=j_flown)
+        skipped = len(candidates) - len(built)
+        notes = (
+            f"{best.spec.label()}; best of {len(built)} lane routes"
+            f"{f' ({skipped} not flyable)' if skipped else ''} ({why}), "
+            f"J={best.j:.4f}, J_flown={j_flown(best):.4f}, flown {best.flown_length_m / 1000:.1f} km"
+        )
+        plain_cells = lane_route(grid, best.spec.corner, best.spec.along_x, "boustrophedon")
+        if plain_cells == best.cells:
+            return best, notes + "; the plain boustrophedon order is the best here"
+        plain_m = next((c.flown_length_m for c in built if c.cells == plain_cells), None)
+        if plain_m is None:  # not among the orders, or not buildable
+            try:
+                plain_m = build_path(site, grid, CellRoute(self.name, plain_cells)).length_m()
+            except PlanningError:
+                return best, notes + "; the boustrophedon route of this layout cannot be flown"
+        saved_m = plain_m - best.flown_length_m
+        notes += (
+            f", {abs(saved_m) / 1000:.1f} km {'shorter' if saved_m >= 0 else 'longer'} than "
+            f"boustrophedon lanes of the same layout ({plain_m / 1000:.1f} km)"
+        )
+        return best, notes

@@ -8,38 +8,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from shapely.geometry import Point, Polygon, box
+from shapely.geometry import Point, box
+from sites import KM, make_site
 
 from sarmission.errors import PlanningError
-from sarmission.frame import local_frame
 from sarmission.grid import build_grid
-from sarmission.types import (
-    Aircraft,
-    LatLon,
-    LocalScenario,
-    LocalZone,
-    PolygonZone,
-    Scenario,
-)
-
-FRAME = local_frame(LatLon(13.0, 116.5))
-KM = 1000.0
-
-
-def make_site(area: Polygon, airport, keep_outs=(), r_s_m: float = 40 * KM) -> LocalScenario:
-    ac = Aircraft(r_s_m, 2 * KM, 350 / 3.6, 450 / 3.6, 400.0, 400.0)
-    zones = tuple(
-        LocalZone(f"z{i}", PolygonZone(f"z{i}", (LatLon(0, 0),) * 3), p, p)
-        for i, p in enumerate(keep_outs)
-    )
-    sc = Scenario(
-        "test",
-        tuple(FRAME.latlon(x, y) for x, y in area.exterior.coords[:-1]),
-        FRAME.latlon(*airport),
-        tuple(z.source for z in zones),
-        ac,
-    )
-    return LocalScenario(sc, FRAME, area, tuple(airport), zones)
+from sarmission.types import LocalScenario
 
 
 def paper_site(keep_outs=()) -> LocalScenario:

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from shapely.geometry import Point, Polygon, box
+from shapely.geometry import Point
+from sites import KM, V_SEARCH, V_TRANSIT, km_box, make_site
 
-from sarmission.frame import local_frame
 from sarmission.grid import build_grid
 from sarmission.model import (
     TURN_OFFSET_OVER_RS,
@@ -24,41 +24,11 @@ from sarmission.model import (
     turn_areas,
 )
 from sarmission.types import (
-    Aircraft,
     CellRoute,
-    LatLon,
-    LocalScenario,
-    LocalZone,
-    PolygonZone,
-    Scenario,
     Weights,
 )
 
-FRAME = local_frame(LatLon(13.0, 116.5))
-KM = 1000.0
 R_S = 40 * KM
-V_SEARCH = 350 / 3.6
-V_TRANSIT = 450 / 3.6
-
-
-def make_site(area: Polygon, airport, keep_outs=(), r_s_m: float = R_S) -> LocalScenario:
-    ac = Aircraft(r_s_m, 2 * KM, V_SEARCH, V_TRANSIT, 400.0, 400.0)
-    zones = tuple(
-        LocalZone(f"z{i}", PolygonZone(f"z{i}", (LatLon(0, 0),) * 3), p, p)
-        for i, p in enumerate(keep_outs)
-    )
-    sc = Scenario(
-        "test",
-        tuple(FRAME.latlon(x, y) for x, y in area.exterior.coords[:-1]),
-        FRAME.latlon(*airport),
-        tuple(z.source for z in zones),
-        ac,
-    )
-    return LocalScenario(sc, FRAME, area, tuple(airport), zones)
-
-
-def km_box(x0, y0, x1, y1):
-    return box(x0 * KM, y0 * KM, x1 * KM, y1 * KM)
 
 
 AIRPORT = (40 * KM, -60 * KM)  # 100 km south of cell (0, 0)'s centre

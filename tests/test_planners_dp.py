@@ -5,45 +5,13 @@ from __future__ import annotations
 import math
 
 import pytest
-from shapely.geometry import Point, Polygon, box
+from shapely.geometry import Point, Polygon
+from sites import KM, km_box, make_site
 
-from sarmission.frame import local_frame
 from sarmission.grid import build_grid
 from sarmission.model import score_route
 from sarmission.planners import get_planner
 from sarmission.planners.dp import ClassicDP, PaperDP, nearest_cell
-from sarmission.types import (
-    Aircraft,
-    LatLon,
-    LocalScenario,
-    LocalZone,
-    PolygonZone,
-    Scenario,
-)
-
-FRAME = local_frame(LatLon(13.0, 116.5))
-KM = 1000.0
-
-
-def make_site(area: Polygon, airport, keep_outs=(), r_s_m: float = 40 * KM) -> LocalScenario:
-    ac = Aircraft(r_s_m, 2 * KM, 350 / 3.6, 450 / 3.6, 400.0, 400.0)
-    zones = tuple(
-        LocalZone(f"z{i}", PolygonZone(f"z{i}", (LatLon(0, 0),) * 3), p, p)
-        for i, p in enumerate(keep_outs)
-    )
-    sc = Scenario(
-        "test",
-        tuple(FRAME.latlon(x, y) for x, y in area.exterior.coords[:-1]),
-        FRAME.latlon(*airport),
-        tuple(z.source for z in zones),
-        ac,
-    )
-    return LocalScenario(sc, FRAME, area, tuple(airport), zones)
-
-
-def km_box(x0, y0, x1, y1):
-    return box(x0 * KM, y0 * KM, x1 * KM, y1 * KM)
-
 
 PAPER_AIRPORT = (200 * KM, 20 * KM)
 SITES = {

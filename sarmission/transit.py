@@ -12,6 +12,7 @@ from __future__ import annotations
 import heapq
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
@@ -19,7 +20,7 @@ import shapely.ops
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
-from sarmission.dubins import DubinsPath, Piece, Pose, dubins_paths
+from sarmission.dubins import DubinsPath, Piece, Pose, dubins_paths, wrap_pi
 from sarmission.errors import PlanningError
 
 XY = tuple[float, float]
@@ -179,6 +180,7 @@ class Airspace:
         if self.union is not None:
             shapely.prepare(self.union)
         self._graphs: dict[float, TransitGraph] = {}
+        self._escape_cache: dict[tuple[Pose, float, bool], bool] = {}
 
     def graph(self, clearance_m: float) -> TransitGraph:
         key = round(clearance_m, 6)
@@ -293,18 +295,22 @@ class Airspace:
             }
         )
         last_error: PlanningError | None = None
+        routes: list[list[XY]] = []
         for growth in growths:
             try:
-                corners = self.graph(growth).shortest_path(a_xy, b_xy)
+                routes.append(self.graph(growth).shortest_path(a_xy, b_xy))
             except PlanningError as exc:
                 last_error = exc
-                continue
-            pieces = self._through_corners(start, end, corners, radius_m)
-            if pieces is None:
-                continue
-            length = sum(p.length_m for p in pieces)
-            if length < best_len:
-                best, best_len = pieces, length
+        for corners in routes:
+            pieces = self._through_corners(start, end, corners, radius_m, full=False)
+            if pieces is not None and sum(p.length_m for p in pieces) < best_len:
+                best, best_len = pieces, sum(p.length_m for p in pieces)
+        if best is None and self._escapes(start, radius_m) and self._escapes(end, radius_m, True):
+            # the wider the berth, the likelier the turns fit: first success wins
+            for corners in reversed(routes):
+                best = self._through_corners(start, end, corners, radius_m, full=True)
+                if best is not None:
+                    break
         if best is None:
             if last_error is not None and self._unreachable(a_xy, b_xy):
                 raise last_error
@@ -339,36 +345,150 @@ class Airspace:
         return best
 
     def _through_corners(
-        self, start: Pose | XY, end: Pose | XY, corners: list[XY], radius_m: float
+        self, start: Pose | XY, end: Pose | XY, corners: list[XY], radius_m: float, full: bool
     ) -> list[Piece] | None:
-        pts = [np.asarray(c, dtype=float) for c in corners]
-        poses: list[Pose] = []
+        """Fly the visibility polyline ``corners`` with Dubins pieces.
+
+        Not ``full``: each corner at its bisector heading, one piece per leg
+        (cheap, and the answer in open water). ``full``: the chain is searched as
+        a layered graph: every corner may be passed at the
+        bisector or along either of its two legs (tangent to the zone), up to
+        two corners may be cut, and a fixed start (end) pose may first fly (last
+        fly) a straight along its heading, so that a pose aimed at a zone close
+        by can get clear of it before turning.
+        """
+        pts = [(float(c[0]), float(c[1])) for c in corners]
+        layers = self._layers(start, end, pts, radius_m, full)
+        return self._fly_layers(layers, radius_m, max_skip=2 if full else 0)
+
+    def _escapes(self, p: Pose | XY, radius_m: float, arriving: bool = False) -> bool:
+        """False if every short flight out of (arriving: into) pose ``p`` enters a
+        keep-out: a straight of 2 r, or a straight of 0, r/2 or r and a quarter
+        turn either way. Such a pose is not worth a full search."""
+        if not isinstance(p, Pose) or self.union is None:
+            return True
+        key = (p, round(radius_m, 6), arriving)
+        if key not in self._escape_cache:
+            q = Pose(p.x_m, p.y_m, p.heading_rad + math.pi) if arriving else p
+            probes = [[Piece(q, "S", 2.0 * radius_m)]]
+            for f in (0.0, 0.5, 1.0):
+                for kind in "LR":
+                    first = [Piece(q, "S", f * radius_m)] if f else []
+                    turn_start = first[0].end() if first else q
+                    probes.append(
+                        first + [Piece(turn_start, kind, 0.5 * math.pi * radius_m, radius_m)]
+                    )
+            self._escape_cache[key] = any(self.pieces_clear(pr) for pr in probes)
+        return self._escape_cache[key]
+
+    def _layers(
+        self, start: Pose | XY, end: Pose | XY, pts: list[XY], radius_m: float, full: bool
+    ) -> list[list[_Option]]:
+        def heading(u: XY, v: XY) -> float:
+            return math.atan2(v[1] - u[1], v[0] - u[0])
+
+        layers: list[list[_Option]] = []
         for i in range(1, len(pts) - 1):
-            u = pts[i] - pts[i - 1]
-            v = pts[i + 1] - pts[i]
-            u = u / (np.hypot(*u) or 1.0)
-            v = v / (np.hypot(*v) or 1.0)
-            w = u + v
-            h = math.atan2(w[1], w[0]) if np.hypot(*w) > 1e-12 else math.atan2(v[1], v[0])
-            poses.append(Pose(float(pts[i][0]), float(pts[i][1]), h))
-        if isinstance(start, Pose):
-            first = [start]
-        else:
-            d = pts[1] - pts[0]
-            first = [Pose(float(pts[0][0]), float(pts[0][1]), math.atan2(d[1], d[0]))]
-        if isinstance(end, Pose):
-            last = [end]
-        else:
-            d = pts[-1] - pts[-2]
-            last = [Pose(float(pts[-1][0]), float(pts[-1][1]), math.atan2(d[1], d[0]))]
-        chain = first + poses + last
-        pieces: list[Piece] = []
-        for a, b in zip(chain[:-1], chain[1:], strict=False):
-            path = self.best_dubins([a], [b], radius_m)
-            if path is None:
-                return None
-            pieces.extend(path.pieces())
-        return pieces
+            h_in, h_out = heading(pts[i - 1], pts[i]), heading(pts[i], pts[i + 1])
+            bis = h_in + 0.5 * wrap_pi(h_out - h_in)
+            hs = [bis, h_in, h_out] if full else [bis]
+            layers.append([_Option(Pose(*pts[i], h)) for h in hs])
+        for at_start in (True, False):
+            p = start if at_start else end
+            if isinstance(p, Pose):
+                opts = [_Option(p)]
+                if full:
+                    opts += self._lead_options(p, radius_m, at_start)
+            else:
+                h0 = heading(pts[0], pts[1]) if at_start else heading(pts[-2], pts[-1])
+                hs = [h0]
+                if full:
+                    hs += [h0 + k * math.pi / 8.0 for k in range(1, 16)]
+                    hs += self.edge_headings(pts[0] if at_start else pts[-1], 2.0 * radius_m)
+                xy = pts[0] if at_start else pts[-1]
+                opts = [_Option(Pose(*xy, h)) for h in hs]
+            if at_start:
+                layers.insert(0, opts)
+            else:
+                layers.append(opts)
+        return layers
+
+    def _lead_options(self, pose: Pose, radius_m: float, at_start: bool) -> list[_Option]:
+        """``pose`` moved along its heading by a straight (forward from a start,
+        backward to an end), where that straight is clear."""
+        out = []
+        for f in (0.25, 0.5, 1.0, 2.0):
+            length = f * radius_m
+            if at_start:
+                piece = Piece(pose, "S", length)
+                moved = piece.end()
+            else:
+                h = pose.heading_rad
+                moved = Pose(pose.x_m - length * math.cos(h), pose.y_m - length * math.sin(h), h)
+                piece = Piece(moved, "S", length)
+            if not self.segment_clear(piece.start.xy, piece.end().xy):
+                break
+            if at_start:
+                out.append(_Option(moved, before=(piece,)))
+            else:
+                out.append(_Option(moved, after=(piece,)))
+        return out
+
+    def _fly_layers(
+        self, layers: list[list[_Option]], radius_m: float, max_skip: int
+    ) -> list[Piece] | None:
+        """Shortest clear flight through one option of the first layer, options
+        of the middle layers (skipping at most ``max_skip`` in a row) and one of
+        the last."""
+        n = len(layers)
+        inf = math.inf
+        cost = [[inf] * len(layer) for layer in layers]
+        back: list[list[tuple[int, int, list[Piece]] | None]] = [
+            [None] * len(layer) for layer in layers
+        ]
+        for k, opt in enumerate(layers[0]):
+            cost[0][k] = sum(p.length_m for p in opt.before)
+        for j in range(1, n):
+            for k, opt in enumerate(layers[j]):
+                for i in range(max(0, j - 1 - max_skip), j):
+                    for m, prev in enumerate(layers[i]):
+                        if cost[i][m] == inf:
+                            continue
+                        floor = cost[i][m] + math.dist(prev.pose.xy, opt.pose.xy)
+                        if floor >= cost[j][k]:
+                            continue
+                        path = self.best_dubins([prev.pose], [opt.pose], radius_m)
+                        if path is None:
+                            continue
+                        total = cost[i][m] + path.length_m
+                        if total < cost[j][k]:
+                            cost[j][k] = total
+                            back[j][k] = (i, m, path.pieces())
+        ends = [
+            (cost[n - 1][k] + sum(p.length_m for p in opt.after), k)
+            for k, opt in enumerate(layers[n - 1])
+        ]
+        total, k = min(ends, default=(inf, -1))
+        if total == inf:
+            return None
+        out: list[Piece] = list(layers[n - 1][k].after)
+        j = n - 1
+        while back[j][k] is not None:
+            i, m, pieces = back[j][k]
+            out[:0] = pieces
+            j, k = i, m
+        out[:0] = layers[j][k].before
+        return out
+
+
+@dataclass(frozen=True)
+class _Option:
+    """A pose a transit may pass, with the straight flown before it (from a
+    fixed start) or after it (to a fixed end)."""
+
+    pose: Pose
+    before: tuple[Piece, ...] = ()
+    after: tuple[Piece, ...] = ()
 
 
 def _pose_options(p: Pose | XY, other: XY, arriving: bool = False) -> list[Pose]:

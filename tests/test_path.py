@@ -233,3 +233,56 @@ def test_huge_turn_radius_is_a_planning_error():
     grid = make_grid(site)
     with pytest.raises(PlanningError, match="leave the area"):
         build_path(site, grid, snake(grid))
+
+
+def _lane_blocked_by_a_big_circle(gap_m=2.0):
+    """The bundled geojson_area geometry: cells 4 km apart, arcs at 639 m, and a
+    6 km keep-out whose edge passes ``gap_m`` from cell (5, 3)'s centre, with a
+    lane flown south onto that cell (heading into the zone) and the next lane
+    starting on the far side of the zone."""
+    a = (22000.0, 14000.0)  # centre of cell (5, 3)
+    cx, cy = a[0] - 5838.0, a[1] - 1396.0
+    for _ in range(3):  # move the circle until its polygon is gap_m from a
+        site = make_site(40000, 28000, 2000, 600, [("c", cx, cy, 5000, 1000)], (-3000, -2000))
+        d = site.zones[0].keep_out.exterior.distance(Point(a))
+        n = math.dist(a, (cx, cy))
+        cx, cy = cx + (a[0] - cx) / n * (d - gap_m), cy + (a[1] - cy) / n * (d - gap_m)
+    return site, make_grid(site)
+
+
+def test_lane_ending_at_the_edge_of_a_big_circle_turns_along_it():
+    site, grid = _lane_blocked_by_a_big_circle()
+    assert site.zones[0].keep_out.exterior.distance(Point(grid.center((5, 3)))) < 3.0
+    route = CellRoute("edge", ((5, 6), (5, 5), (5, 4), (5, 3), (2, 3), (1, 3), (0, 3)))
+    path = build_path(site, grid, route)
+    check_path(site, grid, route, path)
+
+
+def test_snake_past_a_big_circle():
+    site, grid = _lane_blocked_by_a_big_circle()
+    for by_columns in (False, True):
+        route = snake(grid, by_columns)
+        check_path(site, grid, route, build_path(site, grid, route))
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.floats(300, 2000),  # r_s
+    st.floats(0.2, 1.5),  # r_min / r_s
+    st.floats(0.5, 3.0),  # circle radius / cell size
+    st.floats(-0.6, 0.6),  # circle centre off the lane, in circle radii
+    st.floats(-1.0, 1.0),  # circle centre off the area's middle, in cells
+    st.floats(0.0, 0.3),  # margin / radius
+    st.sampled_from([30.0, 40.0, 45.0]),
+    st.booleans(),
+)
+def test_circle_across_a_lane(r_s, ratio, rad_cells, off_lane, off_mid, margin, step, by_columns):
+    cell = 2 * r_s
+    rad = rad_cells * cell
+    n = math.ceil(2 * rad / cell) + 4  # room for the way round on every side
+    lane_y = (n // 2 + 0.5) * cell
+    zone = ("c", n * cell / 2 + off_mid * cell, lane_y + off_lane * rad, rad, margin * rad)
+    site = make_site(n * cell, n * cell, r_s, r_s * ratio, [zone], (-cell, -cell), step)
+    grid = make_grid(site)
+    route = snake(grid, by_columns)
+    check_path(site, grid, route, build_path(site, grid, route))

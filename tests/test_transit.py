@@ -94,3 +94,31 @@ def test_discretize_fillets_on_a_pure_circle():
     radii = corner_fillet_radii(xy)
     assert np.all(radii >= r_fly * (1 - 1e-9))
     assert np.all(radii <= r_fly * (1 + 1e-6))
+
+
+def test_edge_headings_follow_the_nearest_boundary():
+    air = Airspace([Point(0, 0).buffer(6000)])
+    hs = air.edge_headings((6002.0, 0.0), 100.0)
+    assert len(hs) == 2
+    assert any(abs(math.remainder(h - math.pi / 2, 2 * math.pi)) < 0.05 for h in hs)
+    assert air.edge_headings((9000.0, 0.0), 100.0) == []
+
+
+def test_transit_from_a_pose_on_the_edge_of_a_big_circle():
+    # 2 m off a 6 km keep-out, heading along its edge: the way round the far
+    # side must be found (only turns away from the zone fit)
+    r_fly = 600.0
+    zone = Point(0, 0).buffer(6000)
+    air = Airspace([zone], inner_margin_m=plan_radius_m(r_fly, STEP) - r_fly)
+    start = Pose(6002.0, 0.0, math.pi / 2)
+    pieces, xy = _flown(air, start, Pose(-6500.0, 0.0, -math.pi / 2), r_fly)
+    _assert_clear(xy, [zone])
+    assert corner_fillet_radii(xy).min() >= r_fly * (1 - 1e-9)
+    assert math.dist(xy[0], start.xy) < 1e-6 and math.dist(xy[-1], (-6500, 0)) < 1e-6
+
+
+def test_pose_aimed_into_a_close_zone_is_a_planning_error():
+    # 2 m off the zone and heading straight at it: no turn fits
+    air = Airspace([Point(0, 0).buffer(6000)])
+    with pytest.raises(PlanningError, match="no flyable transit"):
+        air.transit(Pose(6002.0, 0.0, math.pi), Pose(-7000.0, 0.0, math.pi), 639.0)

@@ -60,7 +60,7 @@ from shapely.geometry import LineString, Point
 
 from sarmission.dubins import Piece, Pose, shortest_dubins, wrap_pi
 from sarmission.errors import PlanningError, ScenarioError
-from sarmission.transit import Airspace
+from sarmission.transit import Airspace, _Option
 from sarmission.types import Cell, CellRoute, FlightPath, Grid, LocalScenario, PathPoint, Phase
 
 _STEPS = {(1, 0): 0.0, (0, 1): math.pi / 2, (-1, 0): math.pi, (0, -1): -math.pi / 2}
@@ -216,6 +216,7 @@ def _join(
     i: int,
     radius_m: float,
     reach_m: float,
+    far_m: float,
     joins: list[list[Piece]],
 ) -> list[Piece]:
     """The flight from lane i's last station to lane i + 1's first one.
@@ -229,7 +230,7 @@ def _join(
     """
     a_lane, b_lane = stations[i], stations[i + 1]
     try:
-        return air.transit(a_lane[-1], b_lane[0], radius_m)
+        return air.transit(a_lane[-1], b_lane[0], radius_m, last_resort=False)
     except PlanningError as exc:
         first_error = exc
     before = stations[i - 1][-1] if i > 0 and len(a_lane) == 1 else None
@@ -267,16 +268,18 @@ def _join(
         if best is not None and extra + floor_m >= best[0]:
             break
         try:
-            mid = air.transit(pa, pb, radius_m)
+            mid = air.transit(pa, pb, radius_m, last_resort=False)
             redo = None
             if before is not None and pa is not a0:
-                redo = air.transit(before, pa, radius_m)
+                redo = air.transit(before, pa, radius_m, last_resort=False)
                 extra += sum(p.length_m for p in redo) - sum(p.length_m for p in joins[i - 1])
         except PlanningError:
             continue
         total = extra + sum(p.length_m for p in mid)
         if best is None or total < best[0]:
             best = (total, pa, ka, pb, kb, mid, redo)
+    if best is None:
+        best = _join_off_centre(air, a_lane, b_lane, radius_m, far_m, i == 0)
     if best is None:
         raise first_error
     _, pa, ka, pb, kb, mid, redo = best
@@ -289,6 +292,60 @@ def _join(
         b_lane[k] = Pose(b_lane[k].x_m, b_lane[k].y_m, math.nan)
     a_lane[-1], b_lane[0] = pa, pb
     return mid
+
+
+def _join_off_centre(
+    air: Airspace,
+    a_lane: list[Pose],
+    b_lane: list[Pose],
+    radius_m: float,
+    reach_m: float,
+    free_a: bool,
+) -> tuple | None:
+    """Last resort of :func:`_join`: a lane end whose centre cannot be flown
+    over at any heading (a zone just ahead, closer than the turn needs) is
+    flown past instead, at a pose within ``reach_m`` of the centre (8
+    directions, 16 headings), bent to the lane 1..3 stations on as in
+    :func:`_bent`; the transit between is :meth:`Airspace.roundabout`, from all
+    the lead options to all the tail options at once. Returns the ``best``
+    tuple of :func:`_join` or None."""
+
+    def near(p: Pose, lane: list[Pose], at_end: bool) -> list[tuple[float, Pose, int]]:
+        headings = [k * math.pi / 8 for k in range(16)]
+        if len(lane) < 2:  # the airport or a one-cell lane: only its heading is free
+            if at_end and not free_a:
+                return []
+            return [(0.0, Pose(p.x_m, p.y_m, h), 0) for h in headings]
+        out = []
+        for d in (0.0, 0.5 * reach_m, reach_m) if reach_m > 0.0 else (0.0,):
+            for j in range(8 if d else 1):
+                x = p.x_m + d * math.cos(j * math.pi / 4)
+                y = p.y_m + d * math.sin(j * math.pi / 4)
+                if air.contains((x, y)):
+                    continue
+                for h in headings:
+                    q = Pose(x, y, h)
+                    if not air._escapes(q, radius_m, arriving=not at_end):
+                        continue
+                    bent = _bent(air, lane, q, radius_m, reach_m, at_end=at_end)
+                    if bent is not None:
+                        out.append((bent[0], q, bent[1]))
+        # the cheapest few: every option is a goal (or source) of the search
+        return sorted(out, key=lambda o: o[0])[:24]
+
+    a0, b0 = a_lane[-1], b_lane[0]
+    leads = [(0.0, a0, 0)] + near(a0, a_lane, True)
+    tails = [(0.0, b0, 0)] + near(b0, b_lane, False)
+    found = air.roundabout(
+        [(c, _Option(p)) for c, p, _ in leads],
+        [(c, _Option(p)) for c, p, _ in tails],
+        radius_m,
+    )
+    if found is None:
+        return None
+    ia, ib, mid = found
+    (la, pa, ka), (lb, pb, kb) = leads[ia], tails[ib]
+    return (la + lb + sum(p.length_m for p in mid), pa, ka, pb, kb, mid, None)
 
 
 def _bent(
@@ -426,8 +483,13 @@ def build_path(site: LocalScenario, grid: Grid, route: CellRoute) -> FlightPath:
     )
     joins: list[list[Piece]] = []
     reach_m = 0.5 * site.scenario.aircraft.sensor_radius_m
+    # off-centre passes: the flown polyline runs up to radius - fly_r inside the arcs
+    far_m = max(
+        0.0,
+        min(0.85 * site.scenario.aircraft.sensor_radius_m, 2.0 * reach_m - (radius - fly_r) - 1.0),
+    )
     for i in range(len(stations) - 1):
-        joins.append(_join(air, stations, i, radius, reach_m, joins))
+        joins.append(_join(air, stations, i, radius, reach_m, far_m, joins))
     out, home = joins[0], joins[-1]
     search: list[Piece] = []
     for i in range(1, len(stations) - 1):

@@ -257,6 +257,7 @@ class Airspace:
         start: Pose | XY,
         end: Pose | XY,
         radius_m: float,
+        last_resort: bool = True,
     ) -> list[Piece]:
         """A curvature-bounded flight from ``start`` to ``end`` outside every keep-out.
 
@@ -268,7 +269,8 @@ class Airspace:
         bisector heading with Dubins pieces between them, so the arcs bulge away
         from the zone instead of cutting into it. Clearances of r, r/2 and the
         inner margin are tried; the shortest flyable candidate is
-        kept. Raises PlanningError when none is flyable.
+        kept. When none is flyable and ``last_resort``, :meth:`roundabout`
+        searches the wide berth. Raises PlanningError when nothing is flyable.
         """
         a_xy = start.xy if isinstance(start, Pose) else (float(start[0]), float(start[1]))
         b_xy = end.xy if isinstance(end, Pose) else (float(end[0]), float(end[1]))
@@ -311,6 +313,14 @@ class Airspace:
                 best = self._through_corners(start, end, corners, radius_m, full=True)
                 if best is not None:
                     break
+        if best is None and last_resort and last_error is None:
+            found = self.roundabout(
+                [(0.0, o) for o in self._end_options(start, b_xy, radius_m, True)],
+                [(0.0, o) for o in self._end_options(end, a_xy, radius_m, False)],
+                radius_m,
+            )
+            if found is not None:
+                best = found[2]
         if best is None:
             if last_error is not None and self._unreachable(a_xy, b_xy):
                 raise last_error
@@ -321,6 +331,112 @@ class Airspace:
                 "or the zone margins",
             )
         return best
+
+    def _end_options(
+        self, p: Pose | XY, other: XY, radius_m: float, at_start: bool
+    ) -> list[_Option]:
+        """Ways to leave (``at_start``) or reach an end of a transit: a fixed pose
+        itself and moved along its heading by a clear straight; a free point at
+        every 22.5 degrees."""
+        if isinstance(p, Pose):
+            return [_Option(p), *self._lead_options(p, radius_m, at_start)]
+        return [_Option(q) for q in _pose_options(p, other, arriving=not at_start)]
+
+    def roundabout(
+        self,
+        starts: Sequence[tuple[float, _Option]],
+        ends: Sequence[tuple[float, _Option]],
+        radius_m: float,
+    ) -> tuple[int, int, list[Piece]] | None:
+        """Last resort: the shortest flight from one of ``starts`` to one of
+        ``ends`` (each with a cost of its own, in metres) through the convex
+        corners of the keep-outs grown by 2 r and by 3 r, passed at any of 16
+        headings, every leg a Dubins path checked by :meth:`pieces_clear`.
+
+        The berth leaves room for a full turn at every corner, so this finds a
+        way where the tighter searches of :meth:`transit` do not; it is slower
+        (lazy A*: a leg's Dubins path is computed only when its straight-line
+        bound is the best candidate; corners closer than r to one kept are
+        dropped, and the search gives up after 4000 legs). Returns (start
+        index, end index, pieces) or None.
+        """
+        if not starts or not ends:
+            return None
+        corners: list[XY] = []
+        for f in (2.0, 3.0):
+            g = self.graph(f * radius_m + self.inner_margin_m + 1.0)
+            # a round zone has a corner every few metres: one every r will do
+            for c in g.nodes:
+                if all(math.dist(c, k) >= radius_m for k in corners):
+                    corners.append(c)
+        budget = 4000  # Dubins legs flown before giving up: the search stays bounded
+        headings = [k * math.pi / 8.0 for k in range(16)]
+        states: list[Pose] = [o.pose for _, o in starts]
+        n_start = len(states)
+        states += [Pose(x, y, h) for x, y in corners for h in headings]
+        n_mid = len(states)
+        states += [o.pose for _, o in ends]
+        goals = range(n_mid, len(states))
+        goal_xy = np.asarray([states[k].xy for k in goals])
+
+        def bound(k: int) -> float:
+            if k >= n_mid:
+                return ends[k - n_mid][0]
+            p = states[k].xy
+            return float(np.min(np.hypot(goal_xy[:, 0] - p[0], goal_xy[:, 1] - p[1])))
+
+        cost: dict[int, float] = {}
+        back: dict[int, tuple[int, list[Piece]]] = {}
+        heap: list[tuple[float, int, int, int]] = []  # (f, tie, state, from or -1 if real)
+        tie = 0
+        for k, (c, o) in enumerate(starts):
+            c += sum(p.length_m for p in o.before)
+            if c < cost.get(k, math.inf):
+                cost[k] = c
+                heapq.heappush(heap, (c + bound(k), tie, k, -1))
+                tie += 1
+        done: set[int] = set()
+        while heap:
+            f, _, v, u = heapq.heappop(heap)
+            if u >= 0:  # a tentative leg u -> v: fly it now
+                if v in done:
+                    continue
+                budget -= 1
+                if budget < 0:
+                    return None
+                path = self.best_dubins([states[u]], [states[v]], radius_m)
+                if path is None:
+                    continue
+                c = cost[u] + path.length_m
+                if v >= n_mid:
+                    c += ends[v - n_mid][0] + sum(p.length_m for p in ends[v - n_mid][1].after)
+                if c < cost.get(v, math.inf):
+                    cost[v] = c
+                    back[v] = (u, path.pieces())
+                    heapq.heappush(heap, (c + (0.0 if v >= n_mid else bound(v)), tie, v, -1))
+                    tie += 1
+                continue
+            if v in done or f > cost[v] + (0.0 if v >= n_mid else bound(v)) + 1e-9:
+                continue
+            done.add(v)
+            if v >= n_mid:
+                out = list(ends[v - n_mid][1].after)
+                k = v
+                while k in back:
+                    k, pieces = back[k]
+                    out[:0] = pieces
+                out[:0] = starts[k][1].before
+                return k, v - n_mid, out
+            here = states[v].xy
+            for w in range(n_start, len(states)):
+                if w in done or states[w].xy == here:
+                    continue
+                tail = ends[w - n_mid][0] if w >= n_mid else bound(w)
+                est = cost[v] + math.dist(here, states[w].xy) + tail
+                if est < cost.get(w, math.inf) + (0.0 if w >= n_mid else bound(w)):
+                    heapq.heappush(heap, (est, tie, w, v))
+                    tie += 1
+        return None
 
     def _unreachable(self, a: XY, b: XY) -> bool:
         try:

@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, box
 
@@ -155,6 +155,12 @@ zones = st.one_of(
 
 @settings(max_examples=30, deadline=None)
 @given(sites, zones, st.booleans())
+# the way out from the airport to a lane start just past a long zone's corner
+@example(
+    params=(2000.0, 2517.5403606788677, 300.0, 706.6026233134725, 30.0),
+    zone=("r", 0.3929183959225341, 0.2, 2000.0, 656.0, 0.0),
+    by_columns=True,
+)
 def test_snake_around_a_zone(params, zone, by_columns):
     w, h, r_s, r_min, step = params
     kind, fx, fy, *rest = zone

@@ -7,7 +7,7 @@ from shapely.geometry import LineString, Point, box
 from sarmission.dubins import Pose, sample_pieces
 from sarmission.errors import PlanningError
 from sarmission.path import corner_fillet_radii, discretize, plan_radius_m
-from sarmission.transit import Airspace, TransitGraph
+from sarmission.transit import Airspace, TransitGraph, _Option
 
 STEP = math.radians(40)
 
@@ -122,3 +122,21 @@ def test_pose_aimed_into_a_close_zone_is_a_planning_error():
     air = Airspace([Point(0, 0).buffer(6000)])
     with pytest.raises(PlanningError, match="no flyable transit"):
         air.transit(Pose(6002.0, 0.0, math.pi), Pose(-7000.0, 0.0, math.pi), 639.0)
+
+
+def test_roundabout_takes_the_wide_berth_to_any_end_option():
+    # a long rectangle between the poses; two end options with costs of their
+    # own, the cheaper one arriving heading north, from inside the zone: unreachable
+    zone = box(-200, 200, 1800, 850)
+    air = Airspace([zone], inner_margin_m=25.0)
+    starts = [(0.0, _Option(Pose(-2000, -1500, h))) for h in (0.0, math.pi / 2)]
+    ends = [(0.0, _Option(Pose(300, 900, math.pi / 2))), (100.0, _Option(Pose(300, 900, 0.0)))]
+    found = air.roundabout(starts, ends, 730.0)
+    assert found is not None
+    i, j, pieces = found
+    assert j == 1  # heading east along the zone's edge
+    assert math.dist(pieces[0].start.xy, starts[i][1].pose.xy) < 1e-6
+    end = pieces[-1].end()
+    assert math.dist(end.xy, (300, 900)) < 1e-6
+    assert air.pieces_clear(pieces)
+    _assert_clear(sample_pieces(pieces, 50.0), [zone])

@@ -12,7 +12,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from shapely.geometry import Point
+import numpy as np
+import shapely
 
 from sarmission.coverage import PathCoverage, mission_coverage
 from sarmission.errors import PlanningError
@@ -79,16 +80,15 @@ def path_flight_time_s(site: LocalScenario, path: FlightPath) -> float:
 def unreachable_cells(site: LocalScenario, grid: Grid) -> list[Cell]:
     """Cells whose centre is in the area and outside every zone, yet that no
     zone-free flight from the airport reaches (enclosed by no-fly zones)."""
+    ix, iy = np.meshgrid(np.arange(grid.nx), np.arange(grid.ny), indexing="ij")
+    cx = grid.origin_x_m + (ix + 0.5) * grid.cell_size_m
+    cy = grid.origin_y_m + (iy + 0.5) * grid.cell_size_m
+    open_water = shapely.contains_xy(site.area, cx, cy)
     keep_out = keep_out_union(site)
-    out = []
-    for ix in range(grid.nx):
-        for iy in range(grid.ny):
-            if grid.searchable[ix, iy]:
-                continue
-            centre = Point(grid.center((ix, iy)))
-            if site.area.contains(centre) and not keep_out.intersects(centre):
-                out.append((ix, iy))
-    return out
+    if not keep_out.is_empty:
+        open_water &= ~shapely.intersects_xy(keep_out, cx, cy)
+    enclosed = open_water & ~grid.searchable
+    return [(int(i), int(j)) for i, j in zip(*np.nonzero(enclosed), strict=True)]
 
 
 def plan_site(site: LocalScenario, methods: list[str]) -> PlanResult:

@@ -7,7 +7,6 @@ module only chains them and gathers what the comparison table shows.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,12 +17,12 @@ import shapely
 from sarmission.coverage import PathCoverage, mission_coverage
 from sarmission.errors import PlanningError
 from sarmission.grid import build_grid, keep_out_union
-from sarmission.mission import build_missions
+from sarmission.mission import build_missions, flight_time_s
 from sarmission.model import RouteScore, score_route
 from sarmission.path import build_path
 from sarmission.planners import get_planner, planner_names
 from sarmission.scenario import load_scenario, localize
-from sarmission.types import Cell, CellRoute, FlightPath, Grid, LocalScenario, Mission, Phase
+from sarmission.types import Cell, CellRoute, FlightPath, Grid, LocalScenario, Mission
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,7 +35,7 @@ class MethodResult:
     path: FlightPath
     coverage: PathCoverage  # measured on the missions as written, not the cell route
     missions: tuple[Mission, ...]
-    path_time_s: float  # the flown path at transit / search speeds
+    path_time_s: float  # the flown path, timed as the endurance check times it
 
     @property
     def mission_items(self) -> int:
@@ -62,19 +61,6 @@ def resolve_methods(method: str) -> list[str]:
     for name in names:
         get_planner(name)  # raises a ScenarioError naming --method
     return names
-
-
-def path_flight_time_s(site: LocalScenario, path: FlightPath) -> float:
-    """Time to fly the path: transit phases at transit speed, search at search speed."""
-    aircraft = site.scenario.aircraft
-    xy = path.xy()
-    total = 0.0
-    for a, b, pa in zip(xy[:-1], xy[1:], path.points[:-1], strict=True):
-        speed = (
-            aircraft.search_speed_mps if pa.phase is Phase.SEARCH else aircraft.transit_speed_mps
-        )
-        total += math.dist(a, b) / speed
-    return total
 
 
 def unreachable_cells(site: LocalScenario, grid: Grid) -> list[Cell]:
@@ -121,7 +107,7 @@ def plan_site(site: LocalScenario, methods: list[str]) -> PlanResult:
                 path=path,
                 coverage=mission_coverage(site, missions),
                 missions=missions,
-                path_time_s=path_flight_time_s(site, path),
+                path_time_s=flight_time_s(site, path),
             )
         )
     return PlanResult(site=site, grid=grid, results=tuple(results))

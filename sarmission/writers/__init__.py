@@ -53,18 +53,10 @@ def prepare_out_dir(out_dir: str | os.PathLike) -> Path:
 
 
 def swept_coverage(site: LocalScenario, path: FlightPath):
-    """The area the sensor sweeps: coverage.path_coverage's, else path buffer(r_s) within the area."""
-    try:
-        from sarmission.coverage import path_coverage
-    except ImportError:
-        path_coverage = None
-    if path_coverage is not None:
-        return path_coverage(site, path).swept
-    from shapely.geometry import LineString, Point
+    """The area the sensor sweeps along ``path``'s search part (coverage.path_coverage)."""
+    from sarmission.coverage import path_coverage  # shapely-heavy; only when drawing
 
-    xy = path.xy()
-    line = LineString(xy) if len(xy) >= 2 else Point(xy[0])
-    return line.buffer(site.scenario.aircraft.sensor_radius_m).intersection(site.area)
+    return path_coverage(site, path).swept
 
 
 def write_outputs(

@@ -128,6 +128,21 @@ def spiral_route(grid: Grid, corner: Corner, along_x: bool) -> tuple[Cell, ...]:
     )
 
 
+def _corner_pattern(name, site: LocalScenario, grid: Grid, route_fn, notes: str) -> CellRoute:
+    """A fixed pattern from the corner nearest the airport, first along the longer side."""
+    started = time.perf_counter()
+    box = _box(grid)
+    corner = nearest_corner(site, grid)
+    along_x = box.nx >= box.ny
+    cells = route_fn(grid, corner, along_x)
+    return CellRoute(
+        method=name,
+        cells=cells,
+        plan_time_s=time.perf_counter() - started,
+        notes=notes.format(corner=corner.label(), axis="x" if along_x else "y"),
+    )
+
+
 class SquarePattern:
     """The classic square search route (the paper's Figure 13).
 
@@ -146,17 +161,12 @@ class SquarePattern:
     name = "square"
 
     def plan(self, site: LocalScenario, grid: Grid) -> CellRoute:
-        started = time.perf_counter()
-        box = _box(grid)
-        corner = nearest_corner(site, grid)
-        along_x = box.nx >= box.ny
-        cells = spiral_route(grid, corner, along_x)
-        return CellRoute(
-            method=self.name,
-            cells=cells,
-            plan_time_s=time.perf_counter() - started,
-            notes=f"inward spiral from the {corner.label()} corner, first leg along "
-            f"{'x' if along_x else 'y'}",
+        return _corner_pattern(
+            self.name,
+            site,
+            grid,
+            spiral_route,
+            "inward spiral from the {corner} corner, first leg along {axis}",
         )
 
 
@@ -220,16 +230,8 @@ class TrapezoidalPattern:
     name = "trapezoidal"
 
     def plan(self, site: LocalScenario, grid: Grid) -> CellRoute:
-        started = time.perf_counter()
-        box = _box(grid)
-        corner = nearest_corner(site, grid)
-        along_x = box.nx >= box.ny
-        cells = lane_route(grid, corner, along_x)
-        return CellRoute(
-            method=self.name,
-            cells=cells,
-            plan_time_s=time.perf_counter() - started,
-            notes=f"lanes along {'x' if along_x else 'y'} from the {corner.label()} corner",
+        return _corner_pattern(
+            self.name, site, grid, lane_route, "lanes along {axis} from the {corner} corner"
         )
 
 

@@ -113,6 +113,23 @@ class MissionStats:
 # Public entry points.
 
 
+def fitting_fence(site: LocalScenario) -> tuple[FencePolygon | FenceCircle, ...]:
+    """The scenario's geofence, or PlanningError when it needs more items than
+    ``mission.max_fence_items``. It depends on the zones alone, so the pipeline
+    asks before any planning work."""
+    settings = site.scenario.mission
+    fence = build_fence(site)
+    fence_items = fence_item_count(fence)
+    if fence_items > settings.max_fence_items:
+        raise PlanningError(
+            f"geofence needs {fence_items} items, over the limit max_fence_items = "
+            f"{settings.max_fence_items} (ArduPilot 84, PX4 63)",
+            "simplify the polygon zones (fewer vertices), use circle zones, "
+            "or raise max_fence_items if the autopilot allows it",
+        )
+    return fence
+
+
 def build_missions(
     site: LocalScenario, path: FlightPath, transit: Transit | None = None
 ) -> list[Mission]:
@@ -127,17 +144,7 @@ def build_missions(
     or the ellipsoid's distances, raises PlanningError too
     (:mod:`sarmission.fence_clearance`).
     """
-    settings = site.scenario.mission
-    fence = build_fence(site)
-    fence_items = fence_item_count(fence)
-    if fence_items > settings.max_fence_items:
-        raise PlanningError(
-            f"geofence needs {fence_items} items, over the limit max_fence_items = "
-            f"{settings.max_fence_items} (ArduPilot 84, PX4 63)",
-            "simplify the polygon zones (fewer vertices), use circle zones, "
-            "or raise max_fence_items if the autopilot allows it",
-        )
-
+    fence = fitting_fence(site)
     mission = _mission(site, path, fence, name=site.scenario.name)
     missions = _fitting_missions(site, path, fence, mission, transit)
     if site.zones and all(z.fence_margin_m is not None for z in site.zones):

@@ -20,7 +20,7 @@ from sarmission.effectiveness import Effectiveness, cell_poc, effectiveness
 from sarmission.errors import PlanningError, ScenarioError
 from sarmission.flown import FlownScore, flown_lower_bound, mission_flown_score
 from sarmission.grid import build_grid, keep_out_union
-from sarmission.mission import build_missions, flight_time_s
+from sarmission.mission import build_missions, fitting_fence, flight_time_s
 from sarmission.model import RouteScore, score_route
 from sarmission.parameters import FlightParameters, flight_parameters
 from sarmission.path import build_path
@@ -143,6 +143,7 @@ def plan_site(site: LocalScenario, methods: list[str], hooks: StageHooks = NO_HO
     """Plan ``site`` with each method. PlanningError when part of the area
     cannot be reached at all: a search plan must not leave it out silently.
     ``hooks`` times the stages or shows their progress (see sarmission.stages)."""
+    fitting_fence(site)  # a geofence over the item limit is refused before any work
     with hooks.stage("grid"):
         grid = build_grid(site)
         enclosed = unreachable_cells(site, grid)

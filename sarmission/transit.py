@@ -26,8 +26,9 @@ from sarmission.errors import PlanningError
 XY = tuple[float, float]
 
 
-def _convex_corners(poly: Polygon, clearance_m: float) -> list[XY]:
-    """Corners of ``poly``'s outer ring where the free space can wrap round it."""
+def _convex_corners(poly: Polygon, clearance_m: float) -> list[tuple[XY, XY, XY]]:
+    """Corners of ``poly``'s outer ring where the free space can wrap round it,
+    each with the ring's vertices before and after it: ``(corner, prev, next)``."""
     grown = poly.buffer(clearance_m, quad_segs=2, join_style="mitre", mitre_limit=4.0)
     if grown.geom_type != "Polygon":
         grown = max(grown.geoms, key=lambda g: g.area)
@@ -39,7 +40,43 @@ def _convex_corners(poly: Polygon, clearance_m: float) -> list[XY]:
     cross = (ring[:, 0] - prev[:, 0]) * (nxt[:, 1] - ring[:, 1]) - (ring[:, 1] - prev[:, 1]) * (
         nxt[:, 0] - ring[:, 0]
     )
-    return [(float(x), float(y)) for (x, y), c in zip(ring, cross, strict=False) if c > 0]
+    return [
+        ((float(x), float(y)), (float(px), float(py)), (float(nx), float(ny)))
+        for (x, y), (px, py), (nx, ny), c in zip(ring, prev, nxt, cross, strict=False)
+        if c > 0
+    ]
+
+
+def _tangent_at(
+    p: np.ndarray, q: np.ndarray, before: np.ndarray, after: np.ndarray, slack_m: float
+) -> np.ndarray:
+    """Whether the lines p -> q leave the ring at ``p`` without cutting into it
+    by more than ``slack_m``: of the ring's vertices before and after ``p``, the
+    one on the far side of each line (if they lie on both sides) is at most
+    ``slack_m`` from it. Only lines tangent at both ends can be edges of a
+    shortest path round convex corners; the slack lets a line graze the
+    clearance band between a zone and its pushed-out corners, as a path
+    through the full visibility graph may.
+    """
+    dx, dy = (q - p).T
+    length = np.hypot(dx, dy)
+    length[length == 0.0] = 1.0
+    c1 = (dx * (before[:, 1] - p[:, 1]) - dy * (before[:, 0] - p[:, 0])) / length
+    c2 = (dx * (after[:, 1] - p[:, 1]) - dy * (after[:, 0] - p[:, 0])) / length
+    return (c1 * c2 >= 0.0) | (np.minimum(np.abs(c1), np.abs(c2)) <= slack_m)
+
+
+TANGENT_SLACK = 1.01  # an edge may cut this many times its corner's band into the ring
+_PAIR_BLOCK_ROWS = 256  # corners whose pairs are screened at once
+
+
+def _pairs_from(i0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The corner pairs (i, j), i < j, for i in [i0, i0 + _PAIR_BLOCK_ROWS)."""
+    rows = np.arange(i0, min(i0 + _PAIR_BLOCK_ROWS, n - 1))
+    counts = n - 1 - rows
+    i = np.repeat(rows, counts)
+    j = np.arange(len(i)) - np.repeat(np.cumsum(counts) - counts, counts) + i + 1
+    return i, j
 
 
 class TransitGraph:
@@ -52,22 +89,53 @@ class TransitGraph:
         self._blocker = merged if not merged.is_empty else None
         if self._blocker is not None:
             shapely.prepare(self._blocker)
+        self._obstacle_array = np.array(self.obstacles, dtype=object)
+        self._tree = shapely.STRtree(self._obstacle_array)
         self.nodes: list[XY] = []
+        before: list[XY] = []
+        after: list[XY] = []
         for poly in self.obstacles:
-            self.nodes.extend(c for c in _convex_corners(poly, clearance_m) if not self._inside(c))
-        n = len(self.nodes)
+            for c, b, a in _convex_corners(poly, clearance_m):
+                if not self._inside(c):
+                    self.nodes.append(c)
+                    before.append(b)
+                    after.append(a)
         self._pts = np.asarray(self.nodes, dtype=float).reshape(-1, 2)
+        self._before = np.asarray(before, dtype=float).reshape(-1, 2)
+        self._after = np.asarray(after, dtype=float).reshape(-1, 2)
         self._vis_cache: dict[tuple[XY, bool], np.ndarray] = {}
         self._path_cache: dict[tuple[XY, XY], list[XY] | PlanningError] = {}
-        self._adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
-        if n > 1:
-            i, j = np.triu_indices(n, k=1)
-            pts = np.asarray(self.nodes)
-            ok = self._visible_many(pts[i], pts[j])
-            d = np.hypot(*(pts[i] - pts[j]).T)
-            for a, b, dist in zip(i[ok], j[ok], d[ok], strict=False):
-                self._adj[a].append((int(b), float(dist)))
-                self._adj[b].append((int(a), float(dist)))
+        self._adjacency: list[list[tuple[int, float]]] | None = None
+
+    @property
+    def _adj(self) -> list[list[tuple[int, float]]]:
+        """The edges among the corners, found on first use (a graph asked only
+        for its corners never builds them): corner pairs whose line is (nearly)
+        tangent at both ends and clear of the keep-outs. The pairs are screened
+        a block of corners at a time, so memory stays bounded."""
+        if self._adjacency is None:
+            n = len(self.nodes)
+            adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+            pts = self._pts
+            # how deep an edge may cut into a corner's pushed-out ring: the
+            # band between that corner and the zone it was pushed out from
+            slack = np.zeros(n)
+            if n and self._blocker is not None:
+                slack = TANGENT_SLACK * shapely.distance(shapely.points(pts), self._blocker) + 1e-6
+            for i0 in range(0, max(n - 1, 0), _PAIR_BLOCK_ROWS):
+                i, j = _pairs_from(i0, n)
+                tangent = _tangent_at(
+                    pts[i], pts[j], self._before[i], self._after[i], slack[i]
+                ) & _tangent_at(pts[j], pts[i], self._before[j], self._after[j], slack[j])
+                i, j = i[tangent], j[tangent]
+                ok = self._visible_many(pts[i], pts[j])
+                i, j = i[ok], j[ok]
+                d = np.hypot(*(pts[i] - pts[j]).T)
+                for a, b, dist in zip(i.tolist(), j.tolist(), d.tolist(), strict=True):
+                    adj[a].append((b, dist))
+                    adj[b].append((a, dist))
+            self._adjacency = adj
+        return self._adjacency
 
     def _inside(self, p: XY) -> bool:
         return self._blocker is not None and self._blocker.contains(Point(p))
@@ -76,11 +144,18 @@ class TransitGraph:
         if self._blocker is None or len(a) == 0:
             return np.ones(len(a), dtype=bool)
         segs = shapely.linestrings(np.stack([a, b], axis=1))
-        crossing = shapely.intersects(segs, self._blocker)
-        if crossing.any():
-            # touching a zone's boundary is fine, entering its interior is not
-            crossing[crossing] = ~shapely.touches(segs[crossing], self._blocker)
-        return ~crossing
+        if len(self.obstacles) < 4:
+            crossing = shapely.intersects(segs, self._blocker)
+            if crossing.any():
+                # touching a zone's boundary is fine, entering its interior is not
+                crossing[crossing] = ~shapely.touches(segs[crossing], self._blocker)
+            return ~crossing
+        # many zones: each segment against the few it meets, not the whole union
+        seg_i, obs_i = self._tree.query(segs, predicate="intersects")
+        enters = ~shapely.touches(segs[seg_i], self._obstacle_array[obs_i])
+        visible = np.ones(len(a), dtype=bool)
+        visible[seg_i[enters]] = False
+        return visible
 
     def _node_visibility(self, p: XY, towards: bool) -> np.ndarray:
         """Which nodes see ``p`` (segments node -> p when ``towards``, else p ->

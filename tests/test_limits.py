@@ -184,3 +184,25 @@ def test_library_names_the_field_too(tmp_path):
         load_scenario(scenario)
     assert err.value.field == "aircraft.sensor_radius_km"
     assert os.path.exists(scenario)
+
+
+def _rectangles(n: int) -> str:
+    return "".join(
+        f'[[zones]]\nkind = "rectangle"\ncenter_xy_km = [{310 + 4 * (k % 90)}, {310 + 4 * (k // 90)}]\n'
+        f"length_m = 300\nwidth_m = 100\nangle_deg = {k % 180 - 90}\n"
+        for k in range(n)
+    )
+
+
+def test_geofence_over_the_item_limit_is_refused_before_planning(tmp_path, capsys, monkeypatch):
+    """100 rectangles need 400 fence items, over ArduPilot's 84: known from the
+    zones alone, so no grid is built (it once took minutes and GBs to say so)."""
+    import sarmission.pipeline
+
+    def no_grid(*_a, **_k):
+        raise AssertionError("the grid was built before the fence limit was checked")
+
+    monkeypatch.setattr(sarmission.pipeline, "build_grid", no_grid)
+    text = scenario_text(extra=_rectangles(100))
+    line = _plan(tmp_path, capsys, text)
+    assert "geofence needs 400 items, over the limit max_fence_items = 84" in line

@@ -2,7 +2,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+import shapely.affinity
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, box
 
@@ -201,3 +202,68 @@ def test_fast_clearance_agrees_with_the_reference(x, y, h, x2, y2, h2, radius, i
         assert air.pieces_clear(flight) == want
         if blocked:  # "surely blocked" is never wrong
             assert not want
+
+
+def _full_graph_distance(graph: TransitGraph, a, b) -> float:
+    """Shortest a -> b over every corner-to-corner segment that stays out of the
+    keep-outs' interiors (the full visibility graph, built here with shapely
+    one segment at a time), by Floyd-Warshall."""
+    pts = [tuple(a), tuple(b), *graph.nodes]
+    n = len(pts)
+    blocker = graph._blocker
+    d = np.full((n, n), np.inf)
+    np.fill_diagonal(d, 0.0)
+    for i in range(n):
+        for j in range(i + 1, n):
+            seg = LineString([pts[i], pts[j]])
+            if blocker is None or not seg.intersects(blocker) or seg.touches(blocker):
+                d[i, j] = d[j, i] = math.dist(pts[i], pts[j])
+    for k in range(n):
+        d = np.minimum(d, d[:, [k]] + d[[k], :])
+    return float(d[0, 1])
+
+
+_zone = st.one_of(
+    st.builds(
+        lambda x, y, r: Point(x, y).buffer(r, quad_segs=16),
+        st.floats(-4000, 4000),
+        st.floats(-4000, 4000),
+        st.floats(100, 1500),
+    ),
+    st.builds(
+        lambda x, y, w, h, a: shapely.affinity.rotate(
+            box(x, y, x + w, y + h), a, origin="centroid"
+        ),
+        st.floats(-4000, 4000),
+        st.floats(-4000, 4000),
+        st.floats(50, 3000),
+        st.floats(50, 3000),
+        st.floats(0, 180),
+    ),
+)
+
+
+@settings(max_examples=80, deadline=None)
+@example(zones=[Point(0, 0).buffer(100, quad_segs=16)], ends=[(-1500, 0), (1500, 0)])
+@given(
+    zones=st.lists(_zone, min_size=1, max_size=4),
+    ends=st.lists(
+        st.tuples(st.floats(-6000, 6000), st.floats(-6000, 6000)), min_size=2, max_size=2
+    ),
+)
+def test_reduced_graph_finds_the_full_graphs_shortest_transit(zones, ends):
+    """The graph keeps only corner-to-corner edges (nearly) tangent at both
+    ends; its shortest transit is as short as the full visibility graph's."""
+    graph = TransitGraph(zones, clearance_m=1.0)
+    a, b = ends
+    if graph.blocked_by(a) or graph.blocked_by(b):
+        return
+    want = _full_graph_distance(graph, a, b)
+    if math.isinf(want):
+        with pytest.raises(PlanningError):
+            graph.shortest_path(a, b)
+        return
+    path = graph.shortest_path(a, b)
+    assert abs(LineString(path).length - want) <= 1e-6 * max(1.0, want)
+    # out of every interior (a transit may run along a zone's edge)
+    _assert_clear(np.asarray(path), [z.buffer(-1e-6) for z in zones])

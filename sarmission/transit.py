@@ -4,7 +4,17 @@ A visibility graph over the convex corners of the (merged) keep-out polygons,
 searched with Dijkstra. Corners are pushed out by a small clearance so that a
 path touching a corner stays strictly outside the zone; every edge is checked
 against the keep-out polygons themselves. The graph among corners is built once
-per set of zones and reused for every query.
+per set of zones, on the first query that needs it, and reused for every query.
+
+Only corner pairs whose line is tangent at both ends can be edges of a shortest
+path round convex corners, so only those are tested for visibility (the
+reduced visibility graph). The test allows a line to cut into a corner's
+pushed-out ring by the width of the band between the corner and its zone, as
+the full graph's edges may, and then finds the same shortest transits
+(tests/test_transit.py checks against the full graph). Beyond
+``EXACT_CORNERS`` corners that band is capped at ``TANGENT_SLACK_CAP_M``: with
+a wide clearance nearly every pair would pass, and the transits found keep the
+pushed-out ring instead of cutting the band.
 """
 
 from __future__ import annotations
@@ -67,6 +77,8 @@ def _tangent_at(
 
 
 TANGENT_SLACK = 1.01  # an edge may cut this many times its corner's band into the ring
+TANGENT_SLACK_CAP_M = 1.0  # ... but never more than this in a graph of over EXACT_CORNERS
+EXACT_CORNERS = 1_000
 _PAIR_BLOCK_ROWS = 256  # corners whose pairs are screened at once
 
 
@@ -121,7 +133,12 @@ class TransitGraph:
             # band between that corner and the zone it was pushed out from
             slack = np.zeros(n)
             if n and self._blocker is not None:
-                slack = TANGENT_SLACK * shapely.distance(shapely.points(pts), self._blocker) + 1e-6
+                slack = TANGENT_SLACK * shapely.distance(shapely.points(pts), self._blocker)
+                if n > EXACT_CORNERS:
+                    # a wide band passes nearly every pair: beyond this many
+                    # corners, edges keep the pushed-out ring (a little longer)
+                    slack = np.minimum(slack, TANGENT_SLACK_CAP_M)
+                slack += 1e-6
             for i0 in range(0, max(n - 1, 0), _PAIR_BLOCK_ROWS):
                 i, j = _pairs_from(i0, n)
                 tangent = _tangent_at(

@@ -267,3 +267,39 @@ def test_reduced_graph_finds_the_full_graphs_shortest_transit(zones, ends):
     assert abs(LineString(path).length - want) <= 1e-6 * max(1.0, want)
     # out of every interior (a transit may run along a zone's edge)
     _assert_clear(np.asarray(path), [z.buffer(-1e-6) for z in zones])
+
+
+def test_large_graphs_keep_the_pushed_out_ring(monkeypatch):
+    """Beyond EXACT_CORNERS corners an edge may cut only 1 m into a corner's
+    ring: the graph loses band shortcuts, never safety, and its transits stay
+    within a fraction of a percent of the full graph's."""
+    import random
+
+    import sarmission.transit as transit
+
+    zones = [Point(1500 * k, 700 * (k % 3)).buffer(200) for k in range(6)]
+    rnd = random.Random(7)
+    ends = [
+        (
+            (rnd.uniform(-2000, 9500), rnd.uniform(-1500, 3000)),
+            (rnd.uniform(-2000, 9500), rnd.uniform(-1500, 3000)),
+        )
+        for _ in range(40)
+    ]
+    exact = TransitGraph(zones, clearance_m=60.0)
+    exact_edges = sum(map(len, exact._adj))  # built now, before the cap is lowered
+    monkeypatch.setattr(transit, "EXACT_CORNERS", 10)
+    capped = TransitGraph(zones, clearance_m=60.0)
+    assert len(capped.nodes) > 10
+    assert sum(map(len, capped._adj)) < exact_edges
+    longer = 0
+    for a, b in ends:
+        if exact.blocked_by(a) or exact.blocked_by(b):
+            continue
+        want = LineString(exact.shortest_path(a, b)).length
+        path = capped.shortest_path(a, b)
+        got = LineString(path).length
+        _assert_clear(np.asarray(path), zones)
+        assert want - 1e-6 <= got <= want * 1.005
+        longer += got > want + 1e-6
+    assert longer > 0  # the cap does change some transits: the test sees the capped graph

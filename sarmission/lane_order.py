@@ -20,6 +20,7 @@ lanes the order is exact (Held-Karp over lanes and directions) instead.
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Sequence
 
@@ -125,6 +126,9 @@ def _inner(graph: TransitGraph):
     return None if inner.is_empty else inner
 
 
+FLOYD_WARSHALL_MAX_CORNERS = 400  # beyond: one Dijkstra per point instead of k^3 work
+
+
 def _detours(graph: TransitGraph, pts: np.ndarray, blocked: np.ndarray, inner) -> np.ndarray:
     """Shortest zone-free distance between the point pairs ``blocked`` marks."""
     out = np.zeros(blocked.shape)
@@ -133,24 +137,50 @@ def _detours(graph: TransitGraph, pts: np.ndarray, blocked: np.ndarray, inner) -
     if k == 0 or not blocked.any():
         return out
     big = 1e18
-    dmat = np.full((k, k), big)
-    np.fill_diagonal(dmat, 0.0)
-    for u, edges in enumerate(graph._adj):
-        for v, w in edges:
-            dmat[u, v] = w
-    for m in range(k):  # Floyd-Warshall over the few corners
-        dmat = np.minimum(dmat, dmat[:, m, None] + dmat[None, m, :])
     n = len(pts)
     ia = np.repeat(np.arange(n), k)
     iu = np.tile(np.arange(k), n)
     seen = ~_crossing(inner, pts[ia], nodes[iu]).reshape(n, k)
     reach = np.where(seen, np.hypot(*(pts[:, None, :] - nodes[None, :, :]).transpose(2, 0, 1)), big)
-    # via[u, b]: from corner u to point b through the corners
-    via = np.min(dmat[:, :, None] + reach.T[None, :, :], axis=1)
     ii, jj = np.nonzero(blocked)
-    total = np.min(reach[ii] + via[:, jj].T, axis=1)
+    if k <= FLOYD_WARSHALL_MAX_CORNERS:
+        dmat = np.full((k, k), big)
+        np.fill_diagonal(dmat, 0.0)
+        for u, edges in enumerate(graph._adj):
+            for v, w in edges:
+                dmat[u, v] = w
+        for m in range(k):  # Floyd-Warshall over the few corners
+            dmat = np.minimum(dmat, dmat[:, m, None] + dmat[None, m, :])
+        # via[u, b]: from corner u to point b through the corners
+        via = np.min(dmat[:, :, None] + reach.T[None, :, :], axis=1)
+        total = np.min(reach[ii] + via[:, jj].T, axis=1)
+    else:
+        total = np.empty(len(ii))
+        for b in np.unique(jj):
+            # from every corner to point b through the corners
+            via_b = _dijkstra(graph._adj, reach[b], big)
+            rows = np.nonzero(jj == b)[0]
+            total[rows] = np.min(reach[ii[rows]] + via_b[None, :], axis=1)
     out[ii, jj] = np.where(total >= big, 1e12, total)
     return out
+
+
+def _dijkstra(adj: list[list[tuple[int, float]]], start: np.ndarray, big: float) -> np.ndarray:
+    """Shortest distances over ``adj`` from sources whose start distances are
+    ``start`` (``big``: not a source)."""
+    dist = start.copy()
+    heap = [(float(d), int(u)) for u, d in enumerate(start) if d < big]
+    heapq.heapify(heap)
+    while heap:
+        d, u = heapq.heappop(heap)
+        if d > dist[u]:
+            continue
+        for v, w in adj[u]:
+            nd = d + w
+            if nd < dist[v]:
+                dist[v] = nd
+                heapq.heappush(heap, (nd, v))
+    return dist
 
 
 def _inside_m(region, a: np.ndarray, b: np.ndarray, samples: int = 8) -> np.ndarray:

@@ -147,3 +147,21 @@ def test_planner_names_by_kind_match_the_protocols():
     assert all(isinstance(get_planner(n), PathPlanner) for n in planner_names("path"))
     assert not any(isinstance(get_planner(n), PathPlanner) for n in planner_names("cells"))
     assert "sweep" in planner_names("path")
+
+
+def test_lane_costs_round_zones_are_the_same_by_dijkstra_as_by_floyd_warshall(monkeypatch):
+    """Joins that a zone blocks pay the shortest way round it. Over many
+    corners (a hundred zones' worth) the detours are found by a Dijkstra per
+    lane end instead of Floyd-Warshall; both give the same costs."""
+    import sarmission.lane_order as lane_order
+    from sarmission.transit import TransitGraph
+
+    zones = [Point(600.0 + 700.0 * k, 900.0 + 400.0 * (k % 2)).buffer(150.0) for k in range(4)]
+    graph = TransitGraph(zones, clearance_m=30.0)
+    lanes = [Swath((0.0, y), (3500.0, y), 0, k) for k, y in enumerate(np.arange(8) * 300.0)]
+    floyd = cost_matrix(lanes, (-1000.0, -1000.0), 220.0, graph)
+    monkeypatch.setattr(lane_order, "FLOYD_WARSHALL_MAX_CORNERS", 0)
+    dijkstra = cost_matrix(lanes, (-1000.0, -1000.0), 220.0, graph)
+    open_water = cost_matrix(lanes, (-1000.0, -1000.0), 220.0, None)
+    assert (floyd > open_water + 1.0).sum() >= 8  # the zones do block joins
+    np.testing.assert_allclose(dijkstra, floyd, rtol=1e-12, atol=1e-6)

@@ -177,17 +177,22 @@ def boustrophedon(region: BaseGeometry, angle_rad: float) -> list[Polygon]:
             i = parent[i]
         return i
 
+    xmin, _, xmax, _ = (
+        shapely.bounds(np.asarray(pieces, dtype=object)).T if pieces else np.empty((4, 0))
+    )
     for lo, hi in zip(ids[:-1], ids[1:], strict=False):
         up: dict[int, list[int]] = {i: [] for i in lo}
         down: dict[int, list[int]] = {j: [] for j in hi}
-        for i in lo:
-            for j in hi:
-                bi, bj = pieces[i].bounds, pieces[j].bounds
-                if bi[2] < bj[0] or bj[2] < bi[0]:
-                    continue
-                if pieces[i].intersection(pieces[j]).length > tol:
-                    up[i].append(j)
-                    down[j].append(i)
+        if not lo or not hi:
+            continue
+        a, b = np.asarray(lo), np.asarray(hi)
+        # pieces of neighbouring layers whose x-extents overlap, in layer order
+        near = (xmax[a][:, None] >= xmin[b][None, :]) & (xmax[b][None, :] >= xmin[a][:, None])
+        for ia, jb in zip(*np.nonzero(near), strict=True):
+            i, j = int(a[ia]), int(b[jb])
+            if pieces[i].intersection(pieces[j]).length > tol:
+                up[i].append(j)
+                down[j].append(i)
         for i in lo:
             if len(up[i]) == 1 and len(down[up[i][0]]) == 1:
                 parent[find(up[i][0])] = find(i)

@@ -63,8 +63,8 @@ try:
     with tempfile.TemporaryDirectory() as d:
         write_plan_result(Path(d), plan, hooks=log)
     r = plan.results[0]
-    print(json.dumps({"done": True, "cells": int(plan.grid.searchable.sum()), "J": r.score.J,
-                      "flown_km": r.path.length_m() / 1000, "missions": len(r.missions),
+    print(json.dumps({"done": True, "cells": int(plan.grid.searchable.sum()), "J": r.grid_J,
+                      "flown_J": r.flown.J, "flown_km": r.path.length_m() / 1000, "missions": len(r.missions),
                       "items": r.mission_items}), flush=True)
 except MemoryError:
     print(json.dumps({"error": "memory cap"}), flush=True)
@@ -118,7 +118,8 @@ def run_one(scenario: Path, method: str, cap_s: float, mem_gb: float) -> dict:
         "peak_rss_mb": usage.ru_maxrss / 1024.0,
         "stages": stages,
         "cells": info.get("cells"),
-        "J": info.get("J"),
+        "J": info.get("J"),  # the grid model's; None for a path planner
+        "flown_J": info.get("flown_J"),
         "flown_km": info.get("flown_km"),
         "missions": info.get("missions"),
         "items": info.get("items"),

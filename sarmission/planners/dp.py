@@ -151,6 +151,7 @@ class _DP:
     ) -> None:
         self.by_velocity = by_velocity
         self.site, self.grid = site, grid
+        self._steps: dict[tuple, float] = {}  # _step_scalar's answers
         self.model = cost_model(site, grid)
         self.net = _net(site, grid)
         self.screening = screening
@@ -170,9 +171,13 @@ class _DP:
         return None if i < 0 else self.net.cells[i]
 
     def _step_scalar(self, prev: int, cur: int, nxt: int, first: bool, visited: bool) -> float:
-        return self.model.step_cost(
-            self._cell(prev), self._cell(cur), self._cell(nxt), first, visited
-        )
+        key = (int(prev), int(cur), int(nxt), bool(first), bool(visited))
+        cost = self._steps.get(key)
+        if cost is None:
+            cost = self._steps[key] = self.model.step_cost(
+                self._cell(prev), self._cell(cur), self._cell(nxt), first, visited
+            )
+        return cost
 
     # -- the run --------------------------------------------------------------
 
@@ -305,15 +310,19 @@ class _DP:
     def _nearest_unvisited(self, at: np.ndarray, vis: np.ndarray) -> np.ndarray:
         """Per row, the unvisited cell nearest cell ``at`` (first by number on a tie)."""
         n = len(self.net.cells)
-        cx, cy = self.net.centres[:, 0], self.net.centres[:, 1]
+        # only the cells some row has not visited can be an answer: the
+        # distances to those alone, in cell order (the same first on a tie)
+        everywhere = np.bitwise_and.reduce(vis, axis=0)
+        todo = np.nonzero(~np.unpackbits(everywhere, count=n, bitorder="little").astype(bool))[0]
+        cx, cy = self.net.centres[todo, 0], self.net.centres[todo, 1]
+        ax, ay = self.net.centres[:, 0], self.net.centres[:, 1]
         out = np.empty(len(at), dtype=np.int64)
-        step = max(1, (1 << 22) // n)  # rows per chunk: a few MB of distances at a time
+        step = max(1, (1 << 22) // max(1, len(todo)))  # rows per chunk: a few MB at a time
         for lo in range(0, len(at), step):
             a = at[lo : lo + step]
-            d2 = (cx[None, :] - cx[a, None]) ** 2 + (cy[None, :] - cy[a, None]) ** 2
-            seen = np.unpackbits(vis[lo : lo + step], axis=1, count=n, bitorder="little")
-            d2[seen.astype(bool)] = np.inf
-            out[lo : lo + step] = np.argmin(d2, axis=1)
+            d2 = (cx[None, :] - ax[a, None]) ** 2 + (cy[None, :] - ay[a, None]) ** 2
+            d2[_test(vis[lo : lo + step], np.arange(len(a))[:, None], todo[None, :])] = np.inf
+            out[lo : lo + step] = todo[np.argmin(d2, axis=1)]
         return out
 
     def _trace(self, layers, layer: int, row: int) -> tuple[Cell, ...]:

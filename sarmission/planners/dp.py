@@ -321,7 +321,8 @@ class _DP:
         for lo in range(0, len(at), step):
             a = at[lo : lo + step]
             d2 = (cx[None, :] - ax[a, None]) ** 2 + (cy[None, :] - ay[a, None]) ** 2
-            d2[_test(vis[lo : lo + step], np.arange(len(a))[:, None], todo[None, :])] = np.inf
+            seen = np.unpackbits(vis[lo : lo + step], axis=1, count=n, bitorder="little")
+            d2[seen[:, todo].astype(bool)] = np.inf
             out[lo : lo + step] = todo[np.argmin(d2, axis=1)]
         return out
 

@@ -387,6 +387,27 @@ def _items(site: LocalScenario, points: Sequence[PathPoint]) -> list[MissionItem
     return items
 
 
+def _item_count(site: LocalScenario, points: Sequence[PathPoint]) -> int:
+    """``len(_items(site, points))`` without building the items (no geodetic
+    conversion): what the sortie split asks of every candidate sortie."""
+    ax, ay = site.airport_xy
+    n = len(points)
+
+    def at_airport(p: PathPoint) -> bool:
+        return math.hypot(p.x_m - ax, p.y_m - ay) <= _AT_AIRPORT_M
+
+    start = 1 if n and at_airport(points[0]) else 0
+    end = n - 1 if n > start and at_airport(points[-1]) else n
+    count = 2 + max(0, end - start)  # take-off, its speed, the waypoints
+    searching = False
+    for i in range(start, end):
+        search_next = i + 1 < n and _is_search_leg(points[i], points[i + 1])
+        if search_next != searching:
+            searching = search_next
+            count += 1
+    return count + (1 if site.scenario.mission.landing == Landing.RTL else 2)
+
+
 def _is_search_leg(a: PathPoint, b: PathPoint) -> bool:
     return a.phase == Phase.SEARCH and b.phase == Phase.SEARCH
 
@@ -450,7 +471,7 @@ def _split(
 
     def fits(a: int, b: int) -> bool:
         sub = sortie(a, b)
-        if 1 + len(_items(site, sub.points)) > settings.max_items:
+        if 1 + _item_count(site, sub.points) > settings.max_items:
             return False
         return usable_s is None or flight_time_s(site, sub) <= usable_s
 

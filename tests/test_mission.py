@@ -355,3 +355,21 @@ def test_mission_is_frozen_value():
     [m] = build_missions(site, make_path(site))
     with pytest.raises(dataclasses.FrozenInstanceError):
         m.name = "x"  # type: ignore[misc]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    rows=st.integers(1, 6),
+    per_row=st.integers(2, 8),
+    lo=st.integers(0, 40),
+    span=st.integers(0, 60),
+    landing=st.sampled_from([Landing.LAND, Landing.RTL]),
+)
+def test_item_count_is_the_built_items(rows, per_row, lo, span, landing):
+    # the sortie split counts candidate sorties without building them
+    from sarmission.mission import _item_count, _items
+
+    site = make_site(landing=landing, zones=False)
+    pts = make_path(site, rows=rows, per_row=per_row).points
+    sub = pts[min(lo, len(pts)) : lo + span]
+    assert _item_count(site, sub) == len(_items(site, sub))

@@ -68,6 +68,7 @@ from sarmission.transit import Airspace, _Option
 from sarmission.types import Cell, CellRoute, FlightPath, Grid, LocalScenario, PathPoint, Phase
 
 _AIRSPACES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_JOINS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # per Airspace, see _join
 
 _STEPS = {(1, 0): 0.0, (0, 1): math.pi / 2, (-1, 0): math.pi, (0, -1): -math.pi / 2}
 
@@ -255,6 +256,57 @@ def _join(
         return air.transit(a_lane[-1], b_lane[0], radius_m, last_resort=False)
     except PlanningError as exc:
         first_error = exc
+    # a join reads (and may change) at most four stations each side, the
+    # previous join and the station before a one-cell lane: routes flown over
+    # one scenario (the lane candidates of a planner) share many joins
+    before = stations[i - 1][-1] if i > 0 and len(a_lane) == 1 else None
+    key = (
+        tuple(a_lane[-4:]),
+        tuple(b_lane[:4]),
+        before,
+        tuple(joins[i - 1]) if before is not None else None,
+        i == 0,
+        radius_m,
+        reach_m,
+        far_m,
+    )
+    memo = _JOINS.setdefault(air, {})
+    found = memo.get(key)
+    if found is None:
+        try:
+            mid = _bent_join(air, stations, i, radius_m, reach_m, far_m, joins, first_error)
+            found = (
+                mid,
+                a_lane[-4:],
+                b_lane[:4],
+                list(joins[i - 1]) if before is not None else None,
+            )
+        except PlanningError as exc:
+            found = exc
+        memo[key] = found
+    if isinstance(found, PlanningError):
+        raise PlanningError(found.cause, found.fix) from None
+    mid, a_end, b_start, prev = found
+    a_lane[-len(a_end) :] = a_end
+    b_lane[: len(b_start)] = b_start
+    if prev is not None:
+        joins[i - 1] = list(prev)
+    return list(mid)
+
+
+def _bent_join(
+    air: Airspace,
+    stations: list[list[Pose]],
+    i: int,
+    radius_m: float,
+    reach_m: float,
+    far_m: float,
+    joins: list[list[Piece]],
+    first_error: PlanningError,
+) -> list[Piece]:
+    """:func:`_join` when the lane poses leave no flyable way: the stations
+    changed are written back into ``stations`` (and ``joins[i - 1]``)."""
+    a_lane, b_lane = stations[i], stations[i + 1]
     before = stations[i - 1][-1] if i > 0 and len(a_lane) == 1 else None
     a0, b0 = a_lane[-1], b_lane[0]
     turns = [k * math.pi / 8 for k in range(1, 16)]

@@ -527,6 +527,9 @@ class Airspace:
             except PlanningError as exc:
                 last_error = exc
         for corners in routes:
+            # a flight through the corners is at least as long as their polyline
+            if _polyline_m(corners) > best_len + 1e-6:
+                continue
             pieces = self._through_corners(start, end, corners, radius_m, full=False)
             if pieces is not None and sum(p.length_m for p in pieces) < best_len:
                 best, best_len = pieces, sum(p.length_m for p in pieces)
@@ -896,3 +899,8 @@ def _pose_options(p: Pose | XY, other: XY, arriving: bool = False) -> list[Pose]
     dx, dy = (x - other[0], y - other[1]) if arriving else (other[0] - x, other[1] - y)
     h0 = math.atan2(dy, dx) if (dx or dy) else 0.0
     return [Pose(x, y, h0 + k * math.pi / 8.0) for k in range(16)]
+
+
+def _polyline_m(pts: Sequence[XY]) -> float:
+    """Length of the polyline through ``pts``, metres."""
+    return sum(math.dist(a, b) for a, b in zip(pts[:-1], pts[1:], strict=False))

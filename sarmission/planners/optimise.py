@@ -302,7 +302,7 @@ class _Delta:
 class LocalSearch:
     """Local search on the cell order that minimises J exactly.
 
-    ``time_budget_s`` (for the search, after the start routes are planned) and
+    ``time_budget_s`` (CPU seconds, for the search after the start routes are planned) and
     ``max_evaluations`` (moves priced) both end it; with the default seed and a
     binding evaluation cap two runs give the same route. ``starts`` names the
     planners whose routes seed it; the DP ones are used only when importable
@@ -417,7 +417,7 @@ class LocalSearch:
         """
         if len(route) > FULL_MAX_CELLS:
             return self.improve_windowed(site, grid, route, j_route)
-        started = time.perf_counter()
+        cpu_started = time.process_time()  # CPU time: other processes do not eat the budget
         rng = np.random.default_rng(self.seed)
         airport = np.asarray(site.airport_xy, dtype=float)
         fast = _Delta(site, grid) if self.objective is model_J else None
@@ -430,7 +430,7 @@ class LocalSearch:
             return (
                 stale_kicks > self.patience
                 or evaluations >= self.max_evaluations
-                or time.perf_counter() - started >= self.time_budget_s
+                or time.process_time() - cpu_started >= self.time_budget_s
             )
 
         while not out_of_budget():
@@ -483,7 +483,7 @@ class LocalSearch:
         until a sweep improves nothing; then a window of the best route gets a
         double bridge kick and is descended again, kept only if J went down.
         """
-        started = time.perf_counter()
+        cpu_started = time.process_time()  # CPU time: other processes do not eat the budget
         rng = np.random.default_rng(self.seed)
         airport = np.asarray(site.airport_xy, dtype=float)
         fast = _Delta(site, grid) if self.objective is model_J else None
@@ -501,7 +501,7 @@ class LocalSearch:
             return (
                 stale_kicks > self.patience * len(starts)
                 or evaluations >= self.max_evaluations
-                or time.perf_counter() - started >= self.time_budget_s
+                or time.process_time() - cpu_started >= self.time_budget_s
             )
 
         def descend(current: list[Cell], j_current: float, lo: int):
@@ -649,10 +649,10 @@ class FlownSearch:
         """The best route by flown J among ``start``, every one of
         ``candidates`` and, as time allows, lane-block moves from the best;
         never one whose full flown J exceeds ``start``'s."""
-        started = time.perf_counter()
+        cpu_started = time.process_time()  # CPU time: other processes do not eat the budget
 
         def late() -> bool:
-            return time.perf_counter() - started >= self.budget_s
+            return time.process_time() - cpu_started >= self.budget_s
 
         j_start = self.judge(start)
         best, j_best = list(start), j_start

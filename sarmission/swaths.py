@@ -88,14 +88,44 @@ def candidate_angles(poly: BaseGeometry, n_even: int = 12) -> list[float]:
     return uniq
 
 
-def strip_lanes(poly: BaseGeometry, angle_rad: float, r_s: float, part: int) -> list[Swath]:
-    """Lanes at ``angle_rad`` (CCW from east) covering ``poly`` (see the module doc)."""
+def strip_lanes(
+    poly: BaseGeometry,
+    angle_rad: float,
+    r_s: float,
+    part: int,
+    prices: tuple[float, float, float] | None = None,
+) -> list[Swath]:
+    """Lanes at ``angle_rad`` (CCW from east) covering ``poly`` (see the module doc).
+
+    With ``prices`` = (turn radius m, missed m^2, re-searched m^2 in metres of
+    flight each), one lane fewer is taken where the gaps it leaves between the
+    sweeps cost less than the lane and the overlap it saves (a part a little
+    wider than a whole number of sweep widths)."""
     rot = affinity.rotate(poly, -angle_rad, origin=(0.0, 0.0), use_radians=True)
     if rot.is_empty or rot.area <= 0.0:
         return []
+    n = max(1, math.ceil((rot.bounds[3] - rot.bounds[1]) / (2.0 * r_s) - 1e-9))
+    best = _strips(rot, angle_rad, r_s, part, n)
+    if prices is None or n == 1:
+        return best
+    radius_m, missed_m, research_m = prices
+
+    def cost(lanes: list[Swath], k: int) -> float:
+        d = lanes[0].spacing_m
+        gap = max(0.0, d - 2.0 * r_s) / d
+        overlap = max(0.0, 2.0 * r_s - d) * (k - 1) / (k * d)
+        return lanes_cost_m(lanes, radius_m) + rot.area * (missed_m * gap + research_m * overlap)
+
+    fewer = _strips(rot, angle_rad, r_s, part, n - 1)
+    if fewer and cost(fewer, n - 1) < cost(best, n):
+        return fewer
+    return best
+
+
+def _strips(rot: BaseGeometry, angle_rad: float, r_s: float, part: int, n: int) -> list[Swath]:
+    """``n`` lanes along equal strips of ``rot`` (the part turned by -angle)."""
     minx, miny, maxx, maxy = rot.bounds
     height = maxy - miny
-    n = max(1, math.ceil(height / (2.0 * r_s) - 1e-9))
     d = height / n
     e = math.sqrt(max(0.0, r_s * r_s - 0.25 * d * d))
     k = np.arange(n)
@@ -133,12 +163,28 @@ def lanes_cost_m(lanes: list[Swath], radius_m: float) -> float:
     return sum(w.length_m + turn_cost_m(radius_m, w.spacing_m) for w in lanes)
 
 
-def best_angle(poly: BaseGeometry, r_s: float, radius_m: float) -> float:
-    """The candidate angle whose lanes cost least (lane length plus a turn per lane)."""
-    return min(
-        candidate_angles(poly),
-        key=lambda a: lanes_cost_m(strip_lanes(poly, a, r_s, 0), radius_m),
-    )
+def best_angle(
+    poly: BaseGeometry,
+    r_s: float,
+    radius_m: float,
+    prices: tuple[float, float] | None = None,
+) -> float:
+    """The candidate angle whose lanes cost least (lane length plus a turn per
+    lane; with ``prices`` (missed, re-searched m^2 in metres of flight) also
+    the gaps and overlaps of the spacing, see :func:`strip_lanes`)."""
+    full = None if prices is None else (radius_m, *prices)
+
+    def cost(a: float) -> float:
+        lanes = strip_lanes(poly, a, r_s, 0, full)
+        if not lanes or prices is None:
+            return lanes_cost_m(lanes, radius_m)
+        d = lanes[0].spacing_m
+        k = len({w.row for w in lanes})
+        gap = max(0.0, d - 2.0 * r_s) / d
+        overlap = max(0.0, 2.0 * r_s - d) * (k - 1) / (k * d) if k else 0.0
+        return lanes_cost_m(lanes, radius_m) + poly.area * (prices[0] * gap + prices[1] * overlap)
+
+    return min(candidate_angles(poly), key=cost)
 
 
 def boustrophedon(region: BaseGeometry, angle_rad: float) -> list[Polygon]:

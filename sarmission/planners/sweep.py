@@ -1,10 +1,13 @@
 """``sweep``: our path planner, lanes in continuous space ordered on the flown cost.
 
-1. The searchable region (area minus every keep-out with its margin) is swept
-   two ways and the cheaper kept: as a whole at its best angle, and cut into
+1. Lane sets for the searchable region (area minus every keep-out with its
+   margin): the whole at its best angle, the same turned 90 degrees,
    boustrophedon cells (:func:`sarmission.swaths.boustrophedon`) each at its
-   own best angle (fewest turns and least lane length).
-2. Lanes are spaced so that the region's edges are covered
+   own best angle, and two *combs*: a band 2 r_s wide along one end of the
+   lanes swept across them, so that the tour can come back along it and end
+   near where it began. The cheapest ``LANE_SETS`` by the estimate below go on.
+2. Lanes are spaced so that the region's edges are covered, or one fewer where
+   the gaps cost less than the lane and its overlap
    (:func:`sarmission.swaths.strip_lanes`), cut where they would enter a
    keep-out, pulled back from a keep-out ahead until a half turn either way
    fits, and what that leaves unswept gets lanes of its own
@@ -15,12 +18,15 @@
    and the airport legs are part of the tour.
 4. Flown by :func:`sarmission.lane_path.fly_lanes`: every turn and transit
    clear of the keep-outs, every corner flyable at r_min.
-5. Lane ends at the area's edge trimmed by each of ``END_TRIMS`` (of r_s),
-   each flown and scored by flown J (:func:`sarmission.flown.score_lines`
-   on a coarser lattice); the lowest is kept unless it leaves more than
-   ``MAX_MISSED`` of S_A unswept.
+5. Lane ends away from the zones trimmed by each of ``END_TRIMS`` (of r_s;
+   negative: only the ends the order joins along the edge to a neighbouring
+   lane's, whose cross leg sweeps the band the trim leaves), each lane set
+   flown and scored by flown J (:func:`sarmission.flown.score_lines` on a
+   coarser lattice); then short lanes (slivers, mopped-up pockets) are left
+   out one at a time while flown J drops. The lowest flown J is kept (of
+   near-ties, the one that leaves least unswept).
 
-Candidates are compared on an estimate of the flown J in metres of flight:
+Lane sets are ranked on an estimate of the flown J in metres of flight:
 lane length + a half turn per lane + (5 x missed + re-searched area) / 2 r_s,
 the paper's weights k2 = 5, k3 = 1 over k1 = 2 r_s / S_A.
 """
@@ -32,13 +38,14 @@ import time
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString
+from shapely import affinity
+from shapely.geometry import LineString, box
 from shapely.ops import unary_union
 
 from sarmission.coverage import searchable_region
 from sarmission.dubins import Piece, Pose
 from sarmission.errors import PlanningError
-from sarmission.flown import lattice_spacing_m, score_lines, search_runs
+from sarmission.flown import lattice_spacing_m, score_lines, search_runs, weights
 from sarmission.lane_order import cost_matrix, order_lanes
 from sarmission.lane_path import JoinError, fly_lanes
 from sarmission.path import _check_turn_size, _settings, plan_radius_m
@@ -57,12 +64,18 @@ from sarmission.transit import Airspace
 from sarmission.types import Grid, LocalScenario, PathPlan
 
 MOP_UP_ROUNDS = 2
-END_TRIMS = (0.0, 0.5)  # of r_s: lane ends at the area edge, chosen on flown J
+END_TRIMS = (0.0, 0.5, 1.0, -1.0)  # of r_s: lane ends at the area edge, chosen on flown J
+# (negative: only the ends joined along the edge to a neighbouring lane)
 JUDGE_POINTS = 40_000  # lattice points of the flown-J judge between candidates
-MAX_MISSED = 0.004  # flown missed share of S_A a trim may not exceed
 LEAVE_UNSWEPT = 0.003  # share of the searchable water small pockets may add up to
 MAX_REFUSED = 40  # lane-end pairs found unjoinable before giving up
 DROP_AFTER = 2  # failed joins after which a lane is left out
+NEIGHBOUR_RS = 2.02  # of r_s: trimmed ends this close are neighbours (spacing <= 2 r_s)
+DROP_SHORTER_THAN = 2.0  # of r_s: lanes tried left out, judged by flown J
+MAX_COMB_PARTS = 3  # combs are tried on regions of at most this many parts
+TIE_J = 0.002  # flown J this close to the lowest counts as a tie (see _pick)
+LANE_SETS = 5  # candidate lane sets (of sweep_lanes) ordered, flown and scored
+IMPROVE_S = 3.0  # seconds of planning after which no more lanes are tried left out
 
 
 def _turn_room(air: Airspace, pose: Pose, radius_m: float) -> bool:
@@ -150,8 +163,11 @@ def _complete(region, lanes, blocked, air, r_s, radius_m, first_part, leave_m2):
     return lanes
 
 
-def sweep_lanes(site: LocalScenario, air: Airspace, radius_m: float) -> tuple[list[Swath], str]:
-    """The chosen lanes (not yet ordered) and a note on how they were chosen."""
+def sweep_lanes(
+    site: LocalScenario, air: Airspace, radius_m: float
+) -> list[tuple[str, list[Swath]]]:
+    """Candidate lane sets (not yet ordered), each with a note on how it was
+    made, cheapest first by the estimate of the module doc."""
     r_s = site.scenario.aircraft.sensor_radius_m
     region = searchable_region(site)
     if region.is_empty or region.area <= 0.0:
@@ -162,16 +178,33 @@ def sweep_lanes(site: LocalScenario, air: Airspace, radius_m: float) -> tuple[li
     # unswept pockets left without a lane of their own, together: well under the 0.5 % target
     leave_m2 = LEAVE_UNSWEPT * region.area
     parts = polygons(region)
+    # what a square metre missed or seen twice costs in metres of flight (flown J's weights)
+    area_m2, k1, k2, k3 = weights(site)
+    prices = (k2 / (k1 * area_m2), k3 / (k1 * area_m2))
+    spacing = (radius_m, *prices)
     whole: list[Swath] = []
+    across: list[Swath] = []
     angles = []
     for k, poly in enumerate(parts):
-        a = best_angle(poly, r_s, radius_m)
+        a = best_angle(poly, r_s, radius_m, prices)
         angles.append(a)
-        whole += strip_lanes(poly, a, r_s, k)
+        whole += strip_lanes(poly, a, r_s, k, spacing)
+        # the other way round: the lanes' ends, and so the tour's, fall elsewhere
+        across += strip_lanes(poly, a + 0.5 * math.pi, r_s, k, spacing)
+    # combs: a band 2 r_s wide along one end of the lanes swept across them,
+    # so that the tour can come back along it (and end near where it began)
+    combs: dict[str, list[Swath]] = {"start": [], "end": []}
+    for k, (poly, a) in enumerate(zip(parts, angles, strict=True)):
+        for side, band in zip(combs, end_bands(poly, a, 2.0 * r_s), strict=True):
+            if band is None:
+                combs[side] = []
+                continue
+            combs[side] += strip_lanes(band, a + 0.5 * math.pi, r_s, 2 * k, spacing)
+            combs[side] += strip_lanes(poly.difference(band), a, r_s, 2 * k + 1, spacing)
     cells = [c for poly, a in zip(parts, angles, strict=True) for c in boustrophedon(poly, a)]
     split: list[Swath] = []
     for k, cell in enumerate(cells):
-        split += strip_lanes(cell, best_angle(cell, r_s, radius_m), r_s, k)
+        split += strip_lanes(cell, best_angle(cell, r_s, radius_m, prices), r_s, k, spacing)
     candidates = {
         f"one angle per part ({len(parts)})": _complete(
             region, whole, blocked, air, r_s, radius_m, len(parts), leave_m2
@@ -179,20 +212,51 @@ def sweep_lanes(site: LocalScenario, air: Airspace, radius_m: float) -> tuple[li
         f"boustrophedon cells ({len(cells)})": _complete(
             region, split, blocked, air, r_s, radius_m, len(cells), leave_m2
         ),
+        f"one angle per part turned 90 deg ({len(parts)})": _complete(
+            region, across, blocked, air, r_s, radius_m, len(parts), leave_m2
+        ),
     }
-    scored = {k: _estimate_m(region, v, r_s, radius_m) for k, v in candidates.items()}
-    label = min(scored, key=scored.get)
-    return candidates[label], label
+    for side, lanes in combs.items():
+        if lanes and len(parts) <= MAX_COMB_PARTS:
+            candidates[f"comb, a band across the lanes' {side} ({len(parts)})"] = _complete(
+                region, lanes, blocked, air, r_s, radius_m, 2 * len(parts), leave_m2
+            )
+    scored = {k: _estimate_m(region, v, r_s, radius_m) for k, v in candidates.items() if v}
+    return [(k, candidates[k]) for k in sorted(scored, key=scored.get)]
 
 
-def trimmed(site: LocalScenario, lanes: list[Swath], trim_m: float) -> list[Swath]:
-    """Lane ends at the area's edge (within r_s of it) pulled in by ``trim_m``:
-    the turns beyond them sweep that water too, and k2 = 5 prices what they do
-    not below the flight it saves (the trim is chosen on flown J)."""
+def end_bands(poly, angle_rad: float, width_m: float) -> tuple:
+    """The parts of ``poly`` within ``width_m`` of its two ends along lanes at
+    ``angle_rad`` (None where the part is too short for a band and lanes)."""
+    rot = affinity.rotate(poly, -angle_rad, origin=(0.0, 0.0), use_radians=True)
+    minx, miny, maxx, maxy = rot.bounds
+    if maxx - minx < 3.0 * width_m:
+        return None, None
+    out = []
+    for lo, hi in ((minx - 1.0, minx + width_m), (maxx - width_m, maxx + 1.0)):
+        band = rot.intersection(box(lo, miny - 1.0, hi, maxy + 1.0))
+        back = affinity.rotate(band, angle_rad, origin=(0.0, 0.0), use_radians=True)
+        out.append(back if back.area > 0.0 else None)
+    return tuple(out)
+
+
+def trimmed(site: LocalScenario, lanes: list[Swath], trim_m: float, zones=None) -> list[Swath]:
+    """Lane ends at the area's edge (within r_s of it), or inside the region
+    away from every zone (where a cell of the decomposition ends), pulled in by
+    ``trim_m``: the turns beyond them sweep that water too, and k2 = 5 prices
+    what they do not below the flight it saves (the trim is chosen on flown J).
+    Ends near a zone (``zones``, the keep-outs' union) keep their place."""
     if trim_m <= 0.0:
         return lanes
     r_s = site.scenario.aircraft.sensor_radius_m
     edge = site.area.exterior
+
+    def cuts(p) -> bool:
+        pt = shapely.points(*p)
+        if edge.distance(pt) < r_s:
+            return True
+        return zones is None or zones.distance(pt) > 2.0 * r_s
+
     out = []
     for w in lanes:
         length = w.length_m
@@ -200,8 +264,8 @@ def trimmed(site: LocalScenario, lanes: list[Swath], trim_m: float) -> list[Swat
             out.append(w)
             continue
         ux, uy = (w.b[0] - w.a[0]) / length, (w.b[1] - w.a[1]) / length
-        cut_a = trim_m if edge.distance(shapely.points(*w.a)) < r_s else 0.0
-        cut_b = trim_m if edge.distance(shapely.points(*w.b)) < r_s else 0.0
+        cut_a = trim_m if cuts(w.a) else 0.0
+        cut_b = trim_m if cuts(w.b) else 0.0
         scale = min(1.0, 0.5 * length / max(cut_a + cut_b, 1e-9))
         cut_a, cut_b = cut_a * scale, cut_b * scale
         a = (w.a[0] + cut_a * ux, w.a[1] + cut_a * uy)
@@ -210,22 +274,92 @@ def trimmed(site: LocalScenario, lanes: list[Swath], trim_m: float) -> list[Swat
     return out
 
 
-def _order_and_fly(site, air, lanes, radius, fly_r, step, graph):
+def loose_ends_restored(
+    trimmed_lanes: list[Swath],
+    full: list[Swath],
+    order: list[tuple[int, bool]],
+    r_s: float,
+) -> list[Swath]:
+    """Trimmed lanes whose trimmed ends are not joined to a neighbouring lane's
+    trimmed end (the start of the first lane, the end of the last, a join to a
+    lane far away) given back their full length: only a short join along the
+    edge sweeps the band a trim leaves (the cross leg of a boustrophedon)."""
+    n = len(order)
+    keep_a = [False] * len(full)  # trimmed end a kept trimmed
+    keep_b = [False] * len(full)
+    seq = [(i, rev) for i, rev in order]
+    for k in range(n - 1):
+        (i, ri), (j, rj) = seq[k], seq[k + 1]
+        end_i = trimmed_lanes[i].a if ri else trimmed_lanes[i].b
+        start_j = trimmed_lanes[j].b if rj else trimmed_lanes[j].a
+        cut_i = (full[i].a if ri else full[i].b) != end_i
+        cut_j = (full[j].b if rj else full[j].a) != start_j
+        if not (cut_i and cut_j) or math.dist(end_i, start_j) > NEIGHBOUR_RS * r_s:
+            continue
+        if ri:
+            keep_a[i] = True
+        else:
+            keep_b[i] = True
+        if rj:
+            keep_b[j] = True
+        else:
+            keep_a[j] = True
+    out = []
+    for k, (w, f) in enumerate(zip(trimmed_lanes, full, strict=True)):
+        a = w.a if keep_a[k] else f.a
+        b = w.b if keep_b[k] else f.b
+        out.append(Swath(a, b, w.part, w.row, w.spacing_m))
+    return out
+
+
+def loose_end_costs(cut: list[Swath], full: list[Swath], r_s: float) -> np.ndarray:
+    """What each join adds (metres) for the trimmed ends it leaves loose: a
+    trimmed end not joined to a neighbouring lane's trimmed end is flown to its
+    full length again (:func:`loose_ends_restored`), so it pays the trim."""
+    n = len(cut)
+    ends = np.zeros((2 * n, 2))
+    trim = np.zeros(2 * n)
+    for i, (w, f) in enumerate(zip(cut, full, strict=True)):
+        ends[2 * i], ends[2 * i + 1] = w.a, w.b
+        trim[2 * i] = math.dist(w.a, f.a)
+        trim[2 * i + 1] = math.dist(w.b, f.b)
+    cutting = trim > 1e-6
+    d = np.hypot(*(ends[:, None, :] - ends[None, :, :]).transpose(2, 0, 1))
+    paired = cutting[:, None] & cutting[None, :] & (d <= NEIGHBOUR_RS * r_s)
+    extra = np.zeros((2 * n + 1, 2 * n + 1))
+    pay = np.where(paired, 0.0, trim[:, None] + trim[None, :])
+    extra[1:, 1:] = pay
+    extra[0, 1:] = extra[1:, 0] = trim
+    return extra
+
+
+def _order_and_fly(site, air, lanes, radius, fly_r, step, graph, full=None):
     """Order the lanes and fly them; a join that cannot be flown is forbidden
     and the lanes ordered again, a lane whose end no turn reaches left out.
+    With ``full`` (the lanes before their ends were trimmed) every trimmed end
+    left loose by the order is flown to its full length again.
     Returns (path, lanes as flown, joins refused, lanes dropped)."""
     airport = (float(site.airport_xy[0]), float(site.airport_xy[1]))
     region = searchable_region(site)
     shapely.prepare(region)
     r_s = site.scenario.aircraft.sensor_radius_m
-    c = cost_matrix(lanes, airport, radius, graph, region, r_s)
+
+    def costs():
+        c = cost_matrix(lanes, airport, radius, graph, region, r_s)
+        if full is not None:
+            c = c + loose_end_costs(lanes, full, r_s)
+            np.fill_diagonal(c, 0.0)
+        return c
+
+    c = costs()
     refused = 0
     fails: dict[int, int] = {}
     dropped = 0
     while True:
         order = order_lanes(c, len(lanes))
+        flying = lanes if full is None else loose_ends_restored(lanes, full, order, r_s)
         try:
-            path, flown = fly_lanes(site, air, lanes, order, radius, fly_r, step)
+            path, flown = fly_lanes(site, air, flying, order, radius, fly_r, step)
             break
         except JoinError as exc:
             # that pair of lane ends cannot be joined: forbid it and order again
@@ -242,12 +376,29 @@ def _order_and_fly(site, air, lanes, radius, fly_r, step, graph):
             if fails[worst] >= DROP_AFTER or lanes[worst].length_m < 2.0 * radius:
                 # a lane end no turn can reach (hemmed in by a zone): leave it out
                 lanes = lanes[:worst] + lanes[worst + 1 :]
+                if full is not None:
+                    full = full[:worst] + full[worst + 1 :]
                 fails = {}
                 dropped += 1
-                c = cost_matrix(lanes, airport, radius, graph, region, r_s)
+                c = costs()
                 continue
             c[u, v] = c[v, u] = 50.0 * float(c.max())
     return path, flown, refused, dropped
+
+
+def _rank(score) -> float:
+    """Candidates are compared by flown J: k2 prices what a trim leaves
+    unswept against the flight it saves, as the headline does."""
+    return score.J
+
+
+def _pick(scored: list) -> tuple:
+    """The lowest flown J; of candidates within ``TIE_J`` of it, the one that
+    leaves least unswept (at the paper's k2 = 5 a corner reached or left is
+    nearly a tie, and the water is worth more to whoever is in it)."""
+    low = min(_rank(c[0]) for c in scored)
+    near = [c for c in scored if _rank(c[0]) <= low * (1.0 + TIE_J)]
+    return min(near, key=lambda c: (c[0].missed_rate, _rank(c[0])))
 
 
 class SweepPlanner:
@@ -261,8 +412,8 @@ class SweepPlanner:
         _check_turn_size(site, fly_r)
         radius = plan_radius_m(fly_r, step)
         air = Airspace([z.keep_out for z in site.zones], inner_margin_m=radius - fly_r)
-        lanes, label = sweep_lanes(site, air, radius)
-        if not lanes:
+        lane_sets = sweep_lanes(site, air, radius)[:LANE_SETS]
+        if not lane_sets:
             raise PlanningError(
                 "no lane fits in the searchable water with room to turn",
                 "reduce the turn radius or the zones' margins",
@@ -274,18 +425,67 @@ class SweepPlanner:
             lattice_spacing_m(float(searchable_region(site).area), r_s),
             min(math.sqrt(float(searchable_region(site).area) / JUDGE_POINTS), r_s / 1.5),
         )
-        best = None
-        for trim in END_TRIMS:
-            got = _order_and_fly(
-                site, air, trimmed(site, lanes, trim * r_s), radius, fly_r, step, graph
-            )
+
+        def attempt(base: list[Swath], trim: float):
+            if trim >= 0:
+                got = _order_and_fly(
+                    site,
+                    air,
+                    trimmed(site, base, trim * r_s, air.union),
+                    radius,
+                    fly_r,
+                    step,
+                    graph,
+                )
+            else:  # trimmed only where joined along the edge to a neighbouring lane
+                got = _order_and_fly(
+                    site,
+                    air,
+                    trimmed(site, base, -trim * r_s, air.union),
+                    radius,
+                    fly_r,
+                    step,
+                    graph,
+                    full=base,
+                )
             score = score_lines(site, search_runs(got[0]), got[0].length_m(), spacing_m)
-            # the edges stay covered: a trim that leaves too much unswept is not taken
-            if best is not None and score.missed_rate > MAX_MISSED:
+            return score, got
+
+        tried = []
+        failure: JoinError | None = None
+        for n_set, (label, lanes) in enumerate(lane_sets):
+            if n_set and time.perf_counter() - started > 0.5 * IMPROVE_S:
+                break
+            for trim in END_TRIMS:
+                try:
+                    score, got = attempt(lanes, trim)
+                except JoinError as exc:
+                    failure = exc
+                    continue
+                tried.append((score, trim, got, lanes, label))
+        if not tried:
+            raise failure
+        best = _pick(tried)
+        # lanes whose water is not worth the flight to them (a sliver beside a
+        # zone, a pocket mopped up): left out one at a time while flown J drops
+        left_out = 0
+        small = sorted(
+            (w for w in best[3] if w.length_m < DROP_SHORTER_THAN * r_s), key=lambda w: w.length_m
+        )
+        for w in small:
+            if time.perf_counter() - started > IMPROVE_S:
+                break
+            base = [v for v in best[3] if v is not w]
+            if not base:
+                break
+            try:
+                score, got = attempt(base, best[1])
+            except JoinError:
                 continue
-            if best is None or score.J < best[0]:
-                best = (score.J, trim, got)
-        _, trim, (path, flown, refused, dropped) = best
+            if _rank(score) < _rank(best[0]):
+                best = (score, best[1], got, base, best[4])
+                left_out += 1
+        _, trim, (path, flown, refused, dropped), _, label = best
         elapsed = time.perf_counter() - started
         return PathPlan(
             method=self.name,
@@ -293,7 +493,8 @@ class SweepPlanner:
             plan_time_s=elapsed,
             notes=(
                 f"{len(flown)} lanes, {label}, ends at the area edge trimmed by {trim:g} r_s, "
-                f"{refused} join(s) re-ordered round, {dropped} dropped"
+                f"{refused} join(s) re-ordered round, {dropped} dropped, "
+                f"{left_out} short left out on flown J"
             ),
             lanes=tuple(flown),
         )

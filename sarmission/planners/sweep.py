@@ -64,8 +64,17 @@ from sarmission.transit import Airspace
 from sarmission.types import Grid, LocalScenario, PathPlan
 
 MOP_UP_ROUNDS = 2
-END_TRIMS = (0.0, 0.5, 1.0, -1.0)  # of r_s: lane ends at the area edge, chosen on flown J
+END_TRIMS = (
+    -1.0,
+    0.75,
+    -0.75,
+    -0.5,
+    1.0,
+    0.5,
+    0.0,
+)  # of r_s: lane ends at the area edge, chosen on flown J
 # (negative: only the ends joined along the edge to a neighbouring lane)
+SET_TRIMS = 2  # the first END_TRIMS every lane set is tried at; the best set gets the rest
 JUDGE_POINTS = 40_000  # lattice points of the flown-J judge between candidates
 LEAVE_UNSWEPT = 0.003  # share of the searchable water small pockets may add up to
 MAX_REFUSED = 40  # lane-end pairs found unjoinable before giving up
@@ -75,7 +84,8 @@ DROP_SHORTER_THAN = 2.0  # of r_s: lanes tried left out, judged by flown J
 MAX_COMB_PARTS = 3  # combs are tried on regions of at most this many parts
 TIE_J = 0.002  # flown J this close to the lowest counts as a tie (see _pick)
 LANE_SETS = 5  # candidate lane sets (of sweep_lanes) ordered, flown and scored
-IMPROVE_S = 3.0  # seconds of planning after which no more lanes are tried left out
+MAX_LEAVE_OUT_TRIALS = 8  # short lanes tried left out, shortest first
+IMPROVE_S = 20.0  # seconds after which no more candidates are tried (a safety valve)
 
 
 def _turn_room(air: Airspace, pose: Pose, radius_m: float) -> bool:
@@ -312,24 +322,29 @@ def loose_ends_restored(
     return out
 
 
-def loose_end_costs(cut: list[Swath], full: list[Swath], r_s: float) -> np.ndarray:
+def loose_end_costs(
+    cut: list[Swath], full: list[Swath], r_s: float, airport_xy: tuple[float, float]
+) -> np.ndarray:
     """What each join adds (metres) for the trimmed ends it leaves loose: a
     trimmed end not joined to a neighbouring lane's trimmed end is flown to its
-    full length again (:func:`loose_ends_restored`), so it pays the trim."""
+    full length again (:func:`loose_ends_restored`), so it pays the trim (a
+    leg to or from the airport: the trim and the change in the straight leg)."""
     n = len(cut)
     ends = np.zeros((2 * n, 2))
-    trim = np.zeros(2 * n)
+    whole = np.zeros((2 * n, 2))
     for i, (w, f) in enumerate(zip(cut, full, strict=True)):
         ends[2 * i], ends[2 * i + 1] = w.a, w.b
-        trim[2 * i] = math.dist(w.a, f.a)
-        trim[2 * i + 1] = math.dist(w.b, f.b)
+        whole[2 * i], whole[2 * i + 1] = f.a, f.b
+    trim = np.hypot(*(whole - ends).T)
+    home = np.asarray(airport_xy, dtype=float)
+    via_airport = trim + np.hypot(*(whole - home).T) - np.hypot(*(ends - home).T)
     cutting = trim > 1e-6
     d = np.hypot(*(ends[:, None, :] - ends[None, :, :]).transpose(2, 0, 1))
     paired = cutting[:, None] & cutting[None, :] & (d <= NEIGHBOUR_RS * r_s)
     extra = np.zeros((2 * n + 1, 2 * n + 1))
     pay = np.where(paired, 0.0, trim[:, None] + trim[None, :])
     extra[1:, 1:] = pay
-    extra[0, 1:] = extra[1:, 0] = trim
+    extra[0, 1:] = extra[1:, 0] = via_airport
     return extra
 
 
@@ -347,7 +362,7 @@ def _order_and_fly(site, air, lanes, radius, fly_r, step, graph, full=None):
     def costs():
         c = cost_matrix(lanes, airport, radius, graph, region, r_s)
         if full is not None:
-            c = c + loose_end_costs(lanes, full, r_s)
+            c = c + loose_end_costs(lanes, full, r_s, airport)
             np.fill_diagonal(c, 0.0)
         return c
 
@@ -453,16 +468,26 @@ class SweepPlanner:
 
         tried = []
         failure: JoinError | None = None
+
+        def run(lanes: list[Swath], trim: float, label: str) -> None:
+            nonlocal failure
+            try:
+                score, got = attempt(lanes, trim)
+            except JoinError as exc:
+                failure = exc
+                return
+            tried.append((score, trim, got, lanes, label))
+
+        # the lane sets compared at the first trim, then the best one at every trim
         for n_set, (label, lanes) in enumerate(lane_sets):
             if n_set and time.perf_counter() - started > 0.5 * IMPROVE_S:
                 break
-            for trim in END_TRIMS:
-                try:
-                    score, got = attempt(lanes, trim)
-                except JoinError as exc:
-                    failure = exc
-                    continue
-                tried.append((score, trim, got, lanes, label))
+            for trim in END_TRIMS[:SET_TRIMS]:
+                run(lanes, trim, label)
+        first = _pick(tried) if tried else None
+        for label, lanes in [(first[4], first[3])] if first else lane_sets[:1]:
+            for trim in END_TRIMS[SET_TRIMS:]:
+                run(lanes, trim, label)
         if not tried:
             raise failure
         best = _pick(tried)
@@ -472,7 +497,7 @@ class SweepPlanner:
         small = sorted(
             (w for w in best[3] if w.length_m < DROP_SHORTER_THAN * r_s), key=lambda w: w.length_m
         )
-        for w in small:
+        for w in small[:MAX_LEAVE_OUT_TRIALS]:
             if time.perf_counter() - started > IMPROVE_S:
                 break
             base = [v for v in best[3] if v is not w]

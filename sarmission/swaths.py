@@ -306,13 +306,16 @@ def _off_graze(w: Swath, line: LineString, blocked: BaseGeometry) -> Swath | Non
 def unswept(region: BaseGeometry, lanes: list[Swath], r_s: float) -> BaseGeometry:
     """The part of ``region`` farther than r_s from every lane, without the
     slivers narrower than 1 % of r_s (where two lanes' sweeps only touch, and
-    the buffers' polygon approximation)."""
+    the buffers' polygon approximation) or than the gaps lanes spaced wider
+    than 2 r_s leave on purpose (:func:`strip_lanes` with prices)."""
     if not lanes:
         return region
     geoms = [LineString([w.a, w.b]) if w.a != w.b else shapely.points(w.a) for w in lanes]
     swept = unary_union(shapely.buffer(np.asarray(geoms, dtype=object), r_s, quad_segs=8))
     left = region.difference(swept)
-    return left.buffer(-0.005 * r_s).buffer(0.005 * r_s).intersection(left)
+    gap = max(0.0, max(w.spacing_m for w in lanes) - 2.0 * r_s)
+    opening = 0.005 * r_s + 0.5 * gap
+    return left.buffer(-opening).buffer(opening).intersection(left)
 
 
 def mop_up(

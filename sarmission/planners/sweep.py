@@ -38,6 +38,7 @@ import time
 
 import numpy as np
 import shapely
+import shapely.errors
 from shapely import affinity
 from shapely.geometry import LineString, box
 from shapely.ops import unary_union
@@ -83,7 +84,7 @@ NEIGHBOUR_RS = 2.02  # of r_s: trimmed ends this close are neighbours (spacing <
 DROP_SHORTER_THAN = 2.0  # of r_s: lanes tried left out, judged by flown J
 MAX_COMB_PARTS = 3  # combs are tried on regions of at most this many parts
 TIE_J = 0.002  # flown J this close to the lowest counts as a tie (see _pick)
-LANE_SETS = 5  # candidate lane sets (of sweep_lanes) ordered, flown and scored
+LANE_SETS = 6  # candidate lane sets (of sweep_lanes) ordered, flown and scored
 MAX_LEAVE_OUT_TRIALS = 8  # short lanes tried left out, shortest first
 IMPROVE_S = 20.0  # seconds after which no more candidates are tried (a safety valve)
 
@@ -177,7 +178,8 @@ def sweep_lanes(
     site: LocalScenario, air: Airspace, radius_m: float
 ) -> list[tuple[str, list[Swath]]]:
     """Candidate lane sets (not yet ordered), each with a note on how it was
-    made, cheapest first by the estimate of the module doc."""
+    made: the whole region spaced to cover every edge first, then the rest
+    cheapest first (by the estimate of the module doc)."""
     r_s = site.scenario.aircraft.sensor_radius_m
     region = searchable_region(site)
     if region.is_empty or region.area <= 0.0:
@@ -194,8 +196,10 @@ def sweep_lanes(
     spacing = (radius_m, *prices)
     whole: list[Swath] = []
     across: list[Swath] = []
+    edges: list[Swath] = []  # every edge covered, the angle by lane and turn cost alone
     angles = []
     for k, poly in enumerate(parts):
+        edges += strip_lanes(poly, best_angle(poly, r_s, radius_m), r_s, k)
         a = best_angle(poly, r_s, radius_m, prices)
         angles.append(a)
         whole += strip_lanes(poly, a, r_s, k, spacing)
@@ -204,18 +208,28 @@ def sweep_lanes(
     # combs: a band 2 r_s wide along one end of the lanes swept across them,
     # so that the tour can come back along it (and end near where it began)
     combs: dict[str, list[Swath]] = {"start": [], "end": []}
+    broken: set[str] = set()  # a comb some part could not be cut for
     for k, (poly, a) in enumerate(zip(parts, angles, strict=True)):
-        for side, band in zip(combs, end_bands(poly, a, 2.0 * r_s), strict=True):
-            if band is None:
-                combs[side] = []
-                continue
-            combs[side] += strip_lanes(band, a + 0.5 * math.pi, r_s, 2 * k, spacing)
-            combs[side] += strip_lanes(poly.difference(band), a, r_s, 2 * k + 1, spacing)
+        try:
+            bands = end_bands(poly, a, 2.0 * r_s)
+            for side, band in zip(combs, bands, strict=True):
+                if band is None:
+                    broken.add(side)
+                    continue
+                combs[side] += strip_lanes(band, a + 0.5 * math.pi, r_s, 2 * k, spacing)
+                combs[side] += strip_lanes(poly.difference(band), a, r_s, 2 * k + 1, spacing)
+        except shapely.errors.GEOSException:  # a part GEOS cannot cut cleanly: no comb
+            broken.update(combs)
+    for side in broken:
+        combs[side] = []
     cells = [c for poly, a in zip(parts, angles, strict=True) for c in boustrophedon(poly, a)]
     split: list[Swath] = []
     for k, cell in enumerate(cells):
         split += strip_lanes(cell, best_angle(cell, r_s, radius_m, prices), r_s, k, spacing)
     candidates = {
+        f"one angle per part, spaced to the edges ({len(parts)})": _complete(
+            region, edges, blocked, air, r_s, radius_m, len(parts), leave_m2
+        ),
         f"one angle per part ({len(parts)})": _complete(
             region, whole, blocked, air, r_s, radius_m, len(parts), leave_m2
         ),
@@ -232,7 +246,13 @@ def sweep_lanes(
                 region, lanes, blocked, air, r_s, radius_m, 2 * len(parts), leave_m2
             )
     scored = {k: _estimate_m(region, v, r_s, radius_m) for k, v in candidates.items() if v}
-    return [(k, candidates[k]) for k in sorted(scored, key=scored.get)]
+    ranked = sorted(scored, key=scored.get)
+    # first the plain one (every edge covered): every trim is tried on it
+    plain = [k for k in ranked if k.startswith("one angle per part, spaced to the edges")]
+    if plain:
+        ranked.remove(plain[0])
+        ranked.insert(0, plain[0])
+    return [(k, candidates[k]) for k in ranked]
 
 
 def end_bands(poly, angle_rad: float, width_m: float) -> tuple:
@@ -467,14 +487,14 @@ class SweepPlanner:
             return score, got
 
         tried = []
-        failure: JoinError | None = None
+        failure: PlanningError | None = None
 
         def run(lanes: list[Swath], trim: float, label: str) -> None:
             nonlocal failure
             try:
                 score, got = attempt(lanes, trim)
-            except JoinError as exc:
-                failure = exc
+            except PlanningError as exc:  # this candidate cannot be flown; others may
+                failure = failure or exc
                 return
             tried.append((score, trim, got, lanes, label))
 
@@ -485,7 +505,11 @@ class SweepPlanner:
             for trim in END_TRIMS[:SET_TRIMS]:
                 run(lanes, trim, label)
         first = _pick(tried) if tried else None
-        for label, lanes in [(first[4], first[3])] if first else lane_sets[:1]:
+        # the best set, and the first by the estimate, at the other trims
+        again = [lane_sets[0]]
+        if first is not None and first[3] is not lane_sets[0][1]:
+            again.insert(0, (first[4], first[3]))
+        for label, lanes in again:
             for trim in END_TRIMS[SET_TRIMS:]:
                 run(lanes, trim, label)
         if not tried:
@@ -505,7 +529,7 @@ class SweepPlanner:
                 break
             try:
                 score, got = attempt(base, best[1])
-            except JoinError:
+            except PlanningError:
                 continue
             if _rank(score) < _rank(best[0]):
                 best = (score, best[1], got, base, best[4])

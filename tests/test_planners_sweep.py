@@ -153,3 +153,35 @@ def test_planner_names_by_kind_match_the_protocols():
     assert all(isinstance(get_planner(n), PathPlanner) for n in planner_names("path"))
     assert not any(isinstance(get_planner(n), PathPlanner) for n in planner_names("cells"))
     assert "sweep" in planner_names("path")
+
+
+def test_one_lane_fewer_only_where_the_gaps_cost_less_than_the_lane():
+    r_s = 1852.0
+    prices = (740.0, 5.0 / (2 * r_s), 1.0 / (2 * r_s))  # turn radius, k2 and k3 over k1
+    rows = lambda lanes: len({w.row for w in lanes})  # noqa: E731
+    # 30 km across at 2 r_s = 3.7 km: 9 lanes overlap by 0.37 km each, 8 leave 46 m gaps
+    slightly_wide = Polygon([(0, 0), (20000, 0), (20000, 30000), (0, 30000)])
+    assert rows(strip_lanes(slightly_wide, 0.0, r_s, 0)) == 9
+    assert rows(strip_lanes(slightly_wide, 0.0, r_s, 0, prices)) == 8
+    # 2.4 sweep widths: two lanes would leave 0.2 r_s-wide strips unswept at k2 = 5
+    wide = Polygon([(0, 0), (20000, 0), (20000, 2.4 * 2 * r_s), (0, 2.4 * 2 * r_s)])
+    assert rows(strip_lanes(wide, 0.0, r_s, 0, prices)) == 3
+
+
+def test_trimmed_ends_stay_trimmed_only_where_a_neighbour_joins_them():
+    from sarmission.planners.sweep import loose_ends_restored
+
+    r_s = 1000.0
+    full = [
+        Swath((0.0, y), (10000.0, y), 0, k, 2 * r_s) for k, y in enumerate((0.0, 2000.0, 4000.0))
+    ]
+    cut = [Swath((r_s, w.a[1]), (10000.0 - r_s, w.b[1]), 0, w.row, 2 * r_s) for w in full]
+    # boustrophedon: 0 east, 1 west, 2 east; joins at the east (0-1) and the west (1-2)
+    flown = loose_ends_restored(cut, full, [(0, False), (1, True), (2, False)], r_s)
+    assert flown[0].a == full[0].a and flown[0].b == cut[0].b  # start loose, east end joined
+    assert flown[1].a == cut[1].a and flown[1].b == cut[1].b  # both ends joined
+    assert flown[2].a == cut[2].a and flown[2].b == full[2].b  # west joined, last end loose
+    # lanes 0 and 2 are 4 r_s apart, no neighbours: the ends of that join fly full length
+    flown = loose_ends_restored(cut, full, [(0, False), (2, True), (1, False)], r_s)
+    assert flown[0] == full[0] and flown[2].b == full[2].b
+    assert flown[2].a == cut[2].a and flown[1].a == cut[1].a  # the west join 2-1 keeps them

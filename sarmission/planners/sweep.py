@@ -84,6 +84,8 @@ NEIGHBOUR_RS = 2.02  # of r_s: trimmed ends this close are neighbours (spacing <
 DROP_SHORTER_THAN = 2.0  # of r_s: lanes tried left out, judged by flown J
 MAX_COMB_PARTS = 3  # combs are tried on regions of at most this many parts
 TIE_J = 0.002  # flown J this close to the lowest counts as a tie (see _pick)
+MANY_LANES = 60  # lanes beyond which only the plain set is flown, at MANY_LANES_TRIMS
+MANY_LANES_TRIMS = (0.5, -1.0)
 LANE_SETS = 6  # candidate lane sets (of sweep_lanes) ordered, flown and scored
 MAX_LEAVE_OUT_TRIALS = 8  # short lanes tried left out, shortest first
 IMPROVE_S = 20.0  # seconds after which no more candidates are tried (a safety valve)
@@ -197,9 +199,15 @@ def sweep_lanes(
     whole: list[Swath] = []
     across: list[Swath] = []
     edges: list[Swath] = []  # every edge covered, the angle by lane and turn cost alone
-    angles = []
     for k, poly in enumerate(parts):
         edges += strip_lanes(poly, best_angle(poly, r_s, radius_m), r_s, k)
+    plain = f"one angle per part, spaced to the edges ({len(parts)})"
+    if len(edges) > MANY_LANES:  # only this one is flown (see SweepPlanner)
+        return [
+            (plain, _complete(region, edges, blocked, air, r_s, radius_m, len(parts), leave_m2))
+        ]
+    angles = []
+    for k, poly in enumerate(parts):
         a = best_angle(poly, r_s, radius_m, prices)
         angles.append(a)
         whole += strip_lanes(poly, a, r_s, k, spacing)
@@ -498,7 +506,13 @@ class SweepPlanner:
                 return
             tried.append((score, trim, got, lanes, label))
 
-        # the lane sets compared at the first trim, then the best one at every trim
+        if len(lane_sets[0][1]) > MANY_LANES:
+            # many lanes: each candidate costs seconds and the airport legs and
+            # edges weigh little; the plain set at two trims, as before
+            for trim in MANY_LANES_TRIMS:
+                run(lane_sets[0][1], trim, lane_sets[0][0])
+            lane_sets = []
+        # the lane sets compared at the first trims, then the best one at the rest
         for n_set, (label, lanes) in enumerate(lane_sets):
             if n_set and time.perf_counter() - started > 0.5 * IMPROVE_S:
                 break
@@ -506,8 +520,8 @@ class SweepPlanner:
                 run(lanes, trim, label)
         first = _pick(tried) if tried else None
         # the best set, and the first by the estimate, at the other trims
-        again = [lane_sets[0]]
-        if first is not None and first[3] is not lane_sets[0][1]:
+        again = lane_sets[:1]
+        if lane_sets and first is not None and first[3] is not lane_sets[0][1]:
             again.insert(0, (first[4], first[3]))
         for label, lanes in again:
             for trim in END_TRIMS[SET_TRIMS:]:
@@ -521,7 +535,7 @@ class SweepPlanner:
         small = sorted(
             (w for w in best[3] if w.length_m < DROP_SHORTER_THAN * r_s), key=lambda w: w.length_m
         )
-        for w in small[:MAX_LEAVE_OUT_TRIALS]:
+        for w in small[:MAX_LEAVE_OUT_TRIALS] if len(best[3]) <= MANY_LANES else []:
             if time.perf_counter() - started > IMPROVE_S:
                 break
             base = [v for v in best[3] if v is not w]

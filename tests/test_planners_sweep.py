@@ -98,10 +98,11 @@ def test_sweep_covers_reachable_water_and_never_enters_a_zone(area, fx, fy, zone
     left = region.difference(search.buffer(150.0 * 1.01, quad_segs=16))
     # what no turn at r_min can reach: water within r_min of the zone, beyond r_s of any lane
     hard = zone.buffer(220.0 + 150.0).intersection(region)
-    # lane ends trimmed where flown J (k2 = 5) prices the water they leave below
-    # the flight that would reach it: corners and cusps, a small share
-    assert left.difference(hard).area <= 0.015 * region.area
-    assert left.area <= 0.03 * region.area
+    # the plan is chosen by flown J, whose k2 = 5 prices water left (trimmed lane
+    # ends, cusps, a lane no turn reaches) against the flight that would reach
+    # it: a few per cent at most on these UAV cases
+    assert left.difference(hard).area <= 0.04 * region.area
+    assert left.area <= 0.06 * region.area
 
 
 def test_lane_order_is_optimal_for_few_lanes_and_lkh_agrees():

@@ -71,6 +71,15 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+# On a straight leg the aircraft settles onto the line (L1 guidance converges
+# exponentially); once it is this close, with the wings this level, the steps up
+# to the waypoint's acceptance change nothing the checks can see, so they are
+# laid along the leg in one numpy call instead of being integrated one by one.
+SETTLED_XTRACK_M = 0.01
+SETTLED_ANGLE_RAD = 1e-4
+_SETTLED_MIN_STEPS = 8  # a shorter stretch is integrated as usual
+
+
 def predict_track(
     waypoints: np.ndarray,
     speeds_mps: np.ndarray | float,
@@ -78,90 +87,118 @@ def predict_track(
     start_heading_rad: float | None = None,
     step_m: float = 2.0,
     max_steps: int = 2_000_000,
+    skip_settled: bool = True,
 ) -> PredictedTrack:
     """Fly ``waypoints`` (local metres; the first is the start, the last the
     landing point) as ArduPlane's L1 guidance would. ``speeds_mps`` is one
     speed or one per leg (the speed flown towards waypoint i+1). The aircraft
     starts at the first waypoint on ``start_heading_rad`` (default: along the
-    first leg) and stops when it passes the last one."""
+    first leg) and stops when it passes the last one.
+
+    One track point per ``step_m`` of flight. With ``skip_settled`` the
+    stretches where the aircraft has settled on a straight leg (within
+    SETTLED_XTRACK_M of it, heading and bank within SETTLED_ANGLE_RAD) are laid
+    along the leg instead of integrated: the same points to within
+    SETTLED_XTRACK_M, and most of a long mission's steps (tests/test_tracking.py
+    compares both ways)."""
     wp = np.asarray(waypoints, float)
     n = len(wp)
     if n < 2:
         return PredictedTrack(wp.copy(), np.zeros(len(wp)), ())
     speeds = np.broadcast_to(np.asarray(speeds_mps, float), (n - 1,))
+    d = np.diff(wp, axis=0)
+    lengths = np.hypot(d[:, 0], d[:, 1])
+    bearings = np.arctan2(d[:, 1], d[:, 0])
     x, y = float(wp[0, 0]), float(wp[0, 1])
-    first = wp[1] - wp[0]
-    psi = math.atan2(first[1], first[0]) if start_heading_rad is None else start_heading_rad
+    psi = float(bearings[0]) if start_heading_rad is None else start_heading_rad
     phi = 0.0
     k_l1 = 4.0 * settings.damping**2
     roll_lim = math.radians(settings.roll_limit_deg)
     rate_lim = math.radians(settings.roll_rate_dps)
+    lag = settings.roll_tau_s
+    eff_g = settings.turn_efficiency * G_MPS2
     xs, ys, banks = [x], [y], [0.0]
     reached = []
-    leg = 0  # flying from wp[leg] to wp[leg + 1]
     steps = 0
-
-    def leg_bearing(i: int) -> float:
-        d = wp[i + 1] - wp[i]
-        return math.atan2(d[1], d[0])
-
-    while leg < n - 1 and steps < max_steps:
-        v = float(speeds[leg])
-        dt = step_m / v
-        ax, ay = wp[leg]
-        bx, by = wp[leg + 1]
-        abx, aby = bx - ax, by - ay
-        ab_len = math.hypot(abx, aby)
+    for leg in range(n - 1):
+        if steps >= max_steps:
+            break
+        ab_len = float(lengths[leg])
         if ab_len < 1e-6:
-            leg += 1
             reached.append(len(xs) - 1)
             continue
-        ux, uy = abx / ab_len, aby / ab_len
+        v = float(speeds[leg])
+        dt = step_m / v
+        ax, ay = float(wp[leg, 0]), float(wp[leg, 1])
+        bx, by = float(wp[leg + 1, 0]), float(wp[leg + 1, 1])
+        ux, uy = (bx - ax) / ab_len, (by - ay) / ab_len
+        bearing = math.atan2(by - ay, bx - ax)
         l1 = max(settings.l1_m(v), 1e-3)
         # Acceptance distance for B: AP_L1_Control::turn_distance.
         if leg + 2 < n:
-            turn = abs(math.degrees(_wrap(leg_bearing(leg + 1) - math.atan2(aby, abx))))
+            turn = abs(math.degrees(_wrap(float(bearings[leg + 1]) - bearing)))
         else:
             turn = 90.0
         accept = min(settings.wp_radius_m, l1) * min(turn, 90.0) / 90.0
         last = leg == n - 2
-        vx, vy = v * math.cos(psi), v * math.sin(psi)
-        # Cross track (left of track positive) and along track, from A.
-        rx, ry = x - ax, y - ay
-        xtrack = ux * ry - uy * rx
-        along = ux * rx + uy * ry
-        wp_a = math.hypot(rx, ry)
-        if wp_a > l1 and along / max(wp_a, 1.0) < -0.7071:
-            tx, ty = -rx / wp_a, -ry / wp_a
-            nu = math.atan2(vy * tx - vx * ty, vx * tx + vy * ty)
-        elif along > ab_len + v * 3.0:
-            bxr, byr = x - bx, y - by
-            d = math.hypot(bxr, byr)
-            tx, ty = -bxr / d, -byr / d
-            nu = math.atan2(vy * tx - vx * ty, vx * tx + vy * ty)
-        else:
-            nu2 = math.atan2(vy * ux - vx * uy, vx * ux + vy * uy)
-            s1 = max(-0.7071, min(0.7071, xtrack / l1))
-            nu = math.asin(s1) + nu2
-        # The cross products above are ArduPilot's (north, east) ones written
-        # in (east, north): positive Nu banks right, i.e. clockwise here.
-        nu = max(-math.pi / 2, min(math.pi / 2, nu))
-        lat_acc = k_l1 * v * v / l1 * math.sin(nu)
-        demand = -math.atan(lat_acc / G_MPS2)  # counter-clockwise positive bank
-        demand = max(-roll_lim, min(roll_lim, demand))
-        dphi = (demand - phi) * min(1.0, dt / settings.roll_tau_s)
-        dphi = max(-rate_lim * dt, min(rate_lim * dt, dphi))
-        phi += dphi
-        psi = _wrap(psi + settings.turn_efficiency * G_MPS2 * math.tan(phi) / v * dt)
-        x += v * math.cos(psi) * dt
-        y += v * math.sin(psi) * dt
-        xs.append(x)
-        ys.append(y)
-        banks.append(math.degrees(abs(phi)))
-        steps += 1
-        to_b = math.hypot(x - bx, y - by)
-        past = ux * (x - bx) + uy * (y - by) >= 0.0
-        if (not last and to_b <= accept) or past:
-            reached.append(len(xs) - 1)
-            leg += 1
+        lat_gain = k_l1 * v * v / l1
+        lag_k = min(1.0, dt / lag)
+        rate_step = rate_lim * dt
+        # where a settled aircraft may be laid to: short of B's acceptance
+        settle_to = ab_len - (0.0 if last else accept) - 3.0 * step_m
+        while steps < max_steps:
+            vx, vy = v * math.cos(psi), v * math.sin(psi)
+            # Cross track (left of track positive) and along track, from A.
+            rx, ry = x - ax, y - ay
+            xtrack = ux * ry - uy * rx
+            along = ux * rx + uy * ry
+            wp_a = math.hypot(rx, ry)
+            if wp_a > l1 and along / max(wp_a, 1.0) < -0.7071:
+                tx, ty = -rx / wp_a, -ry / wp_a
+                nu = math.atan2(vy * tx - vx * ty, vx * tx + vy * ty)
+            elif along > ab_len + v * 3.0:
+                bxr, byr = x - bx, y - by
+                dist = math.hypot(bxr, byr)
+                tx, ty = -bxr / dist, -byr / dist
+                nu = math.atan2(vy * tx - vx * ty, vx * tx + vy * ty)
+            else:
+                if (
+                    skip_settled
+                    and abs(xtrack) < SETTLED_XTRACK_M
+                    and abs(phi) < SETTLED_ANGLE_RAD
+                    and abs(_wrap(psi - bearing)) < SETTLED_ANGLE_RAD
+                ):
+                    k = min(int((settle_to - along) // step_m), max_steps - steps)
+                    if k >= _SETTLED_MIN_STEPS:
+                        s = along + step_m * np.arange(1, k + 1)
+                        xs.extend((ax + s * ux - xtrack * uy).tolist())
+                        ys.extend((ay + s * uy + xtrack * ux).tolist())
+                        banks.extend([math.degrees(abs(phi))] * k)
+                        x, y = xs[-1], ys[-1]
+                        steps += k
+                        continue
+                nu2 = math.atan2(vy * ux - vx * uy, vx * ux + vy * uy)
+                s1 = max(-0.7071, min(0.7071, xtrack / l1))
+                nu = math.asin(s1) + nu2
+            # The cross products above are ArduPilot's (north, east) ones written
+            # in (east, north): positive Nu banks right, i.e. clockwise here.
+            nu = max(-math.pi / 2, min(math.pi / 2, nu))
+            lat_acc = lat_gain * math.sin(nu)
+            demand = -math.atan(lat_acc / G_MPS2)  # counter-clockwise positive bank
+            demand = max(-roll_lim, min(roll_lim, demand))
+            dphi = (demand - phi) * lag_k
+            dphi = max(-rate_step, min(rate_step, dphi))
+            phi += dphi
+            psi = _wrap(psi + eff_g * math.tan(phi) / v * dt)
+            x += v * math.cos(psi) * dt
+            y += v * math.sin(psi) * dt
+            xs.append(x)
+            ys.append(y)
+            banks.append(math.degrees(abs(phi)))
+            steps += 1
+            to_b = math.hypot(x - bx, y - by)
+            past = ux * (x - bx) + uy * (y - by) >= 0.0
+            if (not last and to_b <= accept) or past:
+                reached.append(len(xs) - 1)
+                break
     return PredictedTrack(np.column_stack([xs, ys]), np.asarray(banks), tuple(reached))

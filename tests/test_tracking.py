@@ -79,3 +79,36 @@ def test_a_waypoint_is_accepted_at_the_turn_distance_before_it():
     # a straight continuation (0 degrees) is flown up to the waypoint
     straight = predict_track(np.array([[0.0, 0.0], [1000.0, 0.0], [2000.0, 0.0]]), 22.0, s)
     assert abs(straight.xy[straight.reached[0]][0] - 1000.0) <= 2.0 + 1e-9
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    st.floats(15.0, 130.0),
+    st.floats(6.0, 20.0),
+    st.floats(10.0, 90.0),
+    st.floats(0.3, 2.0),
+    st.floats(2.0, 30.0),
+)
+def test_laying_settled_stretches_along_the_leg_keeps_the_integrated_track(
+    speed_mps, period_s, wp_radius_m, spacing_in_l1, roll_limit_deg
+):
+    # long lanes (where most steps are settled) joined by turns the aircraft
+    # cannot fly exactly: the track laid along the legs stays on the integrated one
+    s = L1Settings(period_s=period_s, wp_radius_m=wp_radius_m, roll_limit_deg=roll_limit_deg)
+    l1 = s.l1_m(speed_mps)
+    lane_m, gap_m = 40.0 * l1, spacing_in_l1 * l1
+    wps = [[0.0, 0.0]]
+    for i in range(4):
+        x0, x1 = (0.0, lane_m) if i % 2 == 0 else (lane_m, 0.0)
+        wps += [[x0, i * gap_m], [x1, i * gap_m]]
+    wps = np.array(wps[1:])
+    step = max(1.0, l1 / 20.0)
+    full = predict_track(wps, speed_mps, s, step_m=step, skip_settled=False)
+    fast = predict_track(wps, speed_mps, s, step_m=step)
+    assert fast.xy.shape == full.xy.shape
+    # the stated tolerance (docs/sitl.md): 1 m per point, 0.1 m on the cross-track figures
+    assert np.abs(fast.xy - full.xy).max() <= 1.0
+    xt_full, xt_fast = crosstrack_m(wps, full.xy), crosstrack_m(wps, fast.xy)
+    assert abs(xt_fast.max() - xt_full.max()) <= 0.1
+    assert abs(np.percentile(xt_fast, 95) - np.percentile(xt_full, 95)) <= 0.1
+    assert np.abs(fast.bank_deg - full.bank_deg).max() <= 0.5

@@ -208,12 +208,15 @@ def _plan_method(
     else:
 
         def build(
-            s: LocalScenario, path=path_plan.path, name=name
-        ) -> tuple[FlightPath, list[Mission]]:
+            s: LocalScenario, planned=path_plan, name=name
+        ) -> tuple[PathPlan, list[Mission]]:
+            if s is not site:  # other arc settings (sarmission.trackplan): lanes placed for them
+                with hooks.stage("planner", name):
+                    planned = planner.plan_path(s, grid)
             with hooks.stage("mission", name):
-                return path, build_missions(s, path)
+                return planned, build_missions(s, planned.path)
 
-    result = _shared_stage(site, name, build, route, score, plan_time_s, path_plan, hooks)
+    result = _shared_stage(site, name, build, route, score, plan_time_s, hooks)
     return replace(result, effect=effectiveness(site, grid, result.path, poc))
 
 
@@ -224,13 +227,15 @@ def _shared_stage(
     route: CellRoute | None,
     score: RouteScore | None,
     plan_time_s: float,
-    path_plan: PathPlan | None,
     hooks: StageHooks,
 ) -> MethodResult:
     """Everything after the FlightPath, the same for both kinds of planner.
-    ``build(site)`` gives the path and its missions; the tracking choice
-    (sarmission.trackplan) may call it again with other arc settings."""
-    tracking, flown_site, path, built = choose_tracking(site, build)
+    ``build(site)`` gives the path (a path planner's PathPlan) and its
+    missions; the tracking choice (sarmission.trackplan) may call it again
+    with other arc settings."""
+    tracking, flown_site, built_path, built = choose_tracking(site, build)
+    path_plan = built_path if isinstance(built_path, PathPlan) else None
+    path = built_path.path if path_plan is not None else built_path
     missions = tuple(built)
     path_time_s = flight_time_s(flown_site, path)
     with hooks.stage("coverage", name):

@@ -79,9 +79,10 @@ field (``aircraft.sensor_radius_m``, ``zones[1].radius_km``; zones count from
     approach_slope_deg = 4             # glide slope of the final, <= max_glide_slope_deg
     fence_tolerance_m = 25             # clearance from every fence, plus
     fence_tolerance_fraction = 0.0005  #   this share of the distance from home
-    track_tolerance_m = 20             # optional: choose arcs and guidance so the predicted
-                                       #   track keeps this close to the plan (ArduPlane)
-    zone_buffer_m = 10                 # optional: predicted track this far beyond each margin
+    tracking = true                    # ArduPlane: choose arcs and guidance so the predicted
+    track_tolerance_m = 25             #   track keeps this close to the plan (default
+                                       #   max(25 m, 0.1 r_s))
+    zone_buffer_m = 30                 #   and this far beyond each zone's margin
 
     [search]                           # optional: IAMSAR patterns and POC
     datum = { lat_deg = .., lon_deg = .. }    # SS, VS; or datum_xy_km
@@ -1114,6 +1115,7 @@ def _parse_mission(value: Any) -> MissionSettings:
             "max_items",
             "max_fence_items",
             "split",
+            "tracking",
             "turn_radius_factor",
             "fence_tolerance_fraction",
         ),
@@ -1149,6 +1151,7 @@ def _parse_mission(value: Any) -> MissionSettings:
         fence_tolerance_fraction=t.number(
             "fence_tolerance_fraction", default=d.fence_tolerance_fraction, lo=0.0, hi=0.1
         ),
+        tracking=t.boolean("tracking", default=d.tracking),
         track_tolerance_m=t.quantity("track_tolerance", default=d.track_tolerance_m),
         zone_buffer_m=t.quantity("zone_buffer", default=d.zone_buffer_m, lo_open=False),
     )

@@ -8,12 +8,20 @@ allows) so that the predicted track keeps within ``track_tolerance_m`` of the
 planned polyline and ``zone_buffer_m`` clear of every keep-out
 (:func:`choose_tracking`).
 
-The search tries the candidates in order of growing arc radius (the shortest
-flight first), then heading step and guidance setting, and keeps the first
-that meets both bounds; when none does, the one with the smallest predicted
-cross-track that clears the zones. Building the missions for a radius is the caller's (the
-pipeline's): :func:`choose_tracking` takes a function from a scenario to its
-missions, so this module never calls the path stage itself.
+It is on by default for ArduPilot missions (``mission.tracking``), with a
+tolerance of max(25 m, 0.1 r_s) (:func:`default_track_tolerance_m`) and a
+buffer of 30 m. The cheapest answer comes first: the missions as the scenario
+sets them, flown with ArduPlane's default guidance, are predicted once, and
+when that track already keeps both bounds (the paper-scale aircraft, whose
+turns are small beside their lanes) nothing is searched and the parameter
+file sets no guidance. Next the guidance candidates on those same missions
+(no path rebuilt). Only then the search: candidates in order of growing arc
+radius (the shortest flight first), then heading step and guidance setting,
+keeping the first that meets both bounds; when none does, the one with the
+smallest predicted cross-track that clears the zones. Building the missions
+for a radius is the caller's (the pipeline's): :func:`choose_tracking` takes
+a function from a scenario to its missions, so this module never calls the
+path stage itself.
 """
 
 from __future__ import annotations
@@ -59,7 +67,18 @@ class TrackingPlan:
     heading_step_deg: float
     predicted: TrackCheck  # the predicted track against the planned polyline
     clearance_m: float  # least distance of the predicted track from a zone, minus its margin
-    tuned: bool  # chosen by choose_tracking (False: the scenario's own settings)
+    tuned: bool  # guidance chosen by choose_tracking (False: ArduPlane's defaults)
+    tolerance_m: float | None = None  # the bound it was planned to (None: tracking off)
+    buffer_m: float = 0.0  # the zone buffer it was planned to
+
+    @property
+    def within_bounds(self) -> bool:
+        """The predicted track keeps the tolerance and the zone buffer."""
+        return (
+            self.tolerance_m is not None
+            and self.predicted_xtrack_m <= self.tolerance_m
+            and self.clearance_m >= self.buffer_m
+        )
 
     @property
     def predicted_xtrack_m(self) -> float:
@@ -74,6 +93,24 @@ def airframe_roll_limit_deg(aircraft: Aircraft) -> float:
         return aircraft.max_roll_deg
     fastest = max(aircraft.search_speed_mps, aircraft.transit_speed_mps)
     return bank_deg(fastest, aircraft.min_turn_radius_m)
+
+
+def default_track_tolerance_m(aircraft: Aircraft) -> float:
+    """The cross-track tolerance when the scenario sets none: 25 m (what a
+    UAV flew in SITL, docs/sitl.md), or a tenth of the sensor radius for an
+    aircraft whose swath makes 25 m immaterial."""
+    return max(25.0, 0.1 * aircraft.sensor_radius_m)
+
+
+def track_tolerance_m(site: LocalScenario) -> float | None:
+    """The tolerance the missions are planned to; None when tracking-aware
+    planning is off (``mission.tracking = false``, or not ArduPilot)."""
+    settings = site.scenario.mission
+    if not settings.tracking or settings.firmware is not Firmware.ARDUPILOT:
+        return None
+    if settings.track_tolerance_m is not None:
+        return settings.track_tolerance_m
+    return default_track_tolerance_m(site.scenario.aircraft)
 
 
 def mission_legs(site: LocalScenario, mission: Mission) -> tuple[np.ndarray, np.ndarray]:
@@ -116,7 +153,12 @@ def _worst(checks: Sequence[tuple[TrackCheck, float]]) -> tuple[TrackCheck, floa
     return check, min(cl for _, cl in checks)
 
 
-def scenario_tracking(site: LocalScenario, missions: Sequence[Mission]) -> TrackingPlan:
+def scenario_tracking(
+    site: LocalScenario,
+    missions: Sequence[Mission],
+    tolerance_m: float | None = None,
+    buffer_m: float = 0.0,
+) -> TrackingPlan:
     """The prediction for missions flown with the scenario's own arc settings
     and ArduPlane's default guidance, the roll limit at the airframe's."""
     aircraft = site.scenario.aircraft
@@ -129,7 +171,14 @@ def scenario_tracking(site: LocalScenario, missions: Sequence[Mission]) -> Track
     )
     check, clearance = _worst([predict_mission(site, m, l1)[1:] for m in missions])
     return TrackingPlan(
-        l1, settings.turn_radius_factor, settings.heading_step_deg, check, clearance, tuned=False
+        l1,
+        settings.turn_radius_factor,
+        settings.heading_step_deg,
+        check,
+        clearance,
+        tuned=False,
+        tolerance_m=tolerance_m,
+        buffer_m=buffer_m,
     )
 
 
@@ -146,48 +195,60 @@ def choose_tracking(
     site: LocalScenario, build: Callable[[LocalScenario], tuple[T, Sequence[Mission]]]
 ) -> tuple[TrackingPlan, LocalScenario, T, list[Mission]]:
     """Arc settings and guidance parameters whose predicted track keeps within
-    ``mission.track_tolerance_m`` of the plan and ``mission.zone_buffer_m``
-    clear of the zones (see the module docstring). ``build`` turns a scenario
-    into its missions. Returns the choice, the scenario with the chosen arc
-    settings, and its missions. PlanningError when no candidate keeps clear of
-    the zones."""
-    settings = site.scenario.mission
-    tolerance = settings.track_tolerance_m
-    buffer = settings.zone_buffer_m
-    if tolerance is None or settings.firmware is not Firmware.ARDUPILOT:
-        path, missions = build(site)
-        return scenario_tracking(site, missions), site, path, list(missions)
+    the tolerance (:func:`track_tolerance_m`) of the plan and
+    ``mission.zone_buffer_m`` clear of the zones (see the module docstring).
+    ``build`` turns a scenario into its missions. Returns the choice, the
+    scenario with the chosen arc settings, and its missions. PlanningError
+    when no candidate keeps clear of the zones."""
+    tolerance = track_tolerance_m(site)
+    buffer = site.scenario.mission.zone_buffer_m
+    path, missions = build(site)
+    missions = list(missions)
+    if tolerance is None:
+        return scenario_tracking(site, missions), site, path, missions
+    own = scenario_tracking(site, missions, tolerance, buffer)
+    if own.within_bounds:
+        return own, site, path, missions
     roll = airframe_roll_limit_deg(site.scenario.aircraft)
+    settings = site.scenario.mission
     best = None  # (xtrack, plan, site, path, missions) with the zones cleared
-    closest = -math.inf
-    for factor in TURN_RADIUS_FACTORS:
-        if factor < settings.turn_radius_factor:
-            continue
-        for step in HEADING_STEPS_DEG:
-            tuned = with_arcs(site, factor, step)
-            try:
-                path, missions = build(tuned)
-            except PlanningError:
-                continue  # wider turns that no longer fit the area or the item limit
-            for k, (period, wp_radius) in enumerate(GUIDANCE_CANDIDATES):
-                l1 = L1Settings(period, wp_radius_m=wp_radius, roll_limit_deg=roll)
-                check, clearance = _worst([predict_mission(tuned, m, l1)[1:] for m in missions])
-                closest = max(closest, clearance)
-                xtrack = check.crosstrack_max_m
-                if clearance >= buffer:
-                    plan = TrackingPlan(l1, factor, step, check, clearance, tuned=True)
-                    if best is None or xtrack < best[0]:
-                        best = (xtrack, plan, tuned, path, list(missions))
-                    if xtrack <= tolerance:
-                        return plan, tuned, path, list(missions)
-                if k == 0 and xtrack > 2.0 * tolerance:
-                    break  # far off with the best guess: a wider radius, not other gains
+    closest = own.clearance_m
+    if closest >= buffer:
+        best = (own.predicted_xtrack_m, own, site, path, missions)
+
+    def candidates():
+        yield settings.turn_radius_factor, settings.heading_step_deg, site, path, missions
+        for factor in TURN_RADIUS_FACTORS:
+            if factor < settings.turn_radius_factor:
+                continue
+            for step in HEADING_STEPS_DEG:
+                tuned = with_arcs(site, factor, step)
+                try:
+                    built_path, built = build(tuned)
+                except PlanningError:
+                    continue  # wider turns that no longer fit the area or the item limit
+                yield factor, step, tuned, built_path, list(built)
+
+    for factor, step, tuned, built_path, built in candidates():
+        for k, (period, wp_radius) in enumerate(GUIDANCE_CANDIDATES):
+            l1 = L1Settings(period, wp_radius_m=wp_radius, roll_limit_deg=roll)
+            check, clearance = _worst([predict_mission(tuned, m, l1)[1:] for m in built])
+            closest = max(closest, clearance)
+            xtrack = check.crosstrack_max_m
+            if clearance >= buffer:
+                plan = TrackingPlan(l1, factor, step, check, clearance, True, tolerance, buffer)
+                if best is None or xtrack < best[0]:
+                    best = (xtrack, plan, tuned, built_path, built)
+                if xtrack <= tolerance:
+                    return plan, tuned, built_path, built
+            if k == 0 and xtrack > 2.0 * tolerance:
+                break  # far off with the best guess: a wider radius, not other gains
     if best is None:
         raise PlanningError(
             f"no arc radius and guidance setting keeps the predicted track "
             f"{buffer:g} m clear of the zones (closest {closest:.1f} m)",
             "raise the zones' margin_m, lower mission.zone_buffer_m, "
-            "or move the area's edge away from the zone",
+            "or set mission.tracking = false",
         )
-    _, plan, tuned, path, missions = best
-    return plan, tuned, path, missions
+    _, plan, tuned, built_path, built = best
+    return plan, tuned, built_path, built

@@ -107,12 +107,16 @@ class MissionSettings:
     split: bool = False  # split an over-long mission instead of refusing it
     heading_step_deg: float = 40.0  # heading change per waypoint on arcs
     turn_radius_factor: float = 1.0  # >= 1: arcs planned at factor * r_min
-    # None: fly the arcs as set above with ArduPlane's default guidance and only
-    # predict the track; a distance: choose the arc radius, the waypoint step
-    # and the guidance parameters so the predicted track keeps this close to
-    # the plan (sarmission.trackplan)
+    # ArduPilot: choose the arc radius, the waypoint step and the guidance
+    # parameters so the predicted track keeps within track_tolerance_m of the
+    # plan and zone_buffer_m beyond every zone's margin (sarmission.trackplan);
+    # False: fly the arcs as set above with ArduPlane's default guidance and
+    # only predict the track
+    tracking: bool = True
+    # None: the default for the aircraft, max(25 m, 0.1 sensor radius)
+    # (trackplan.default_track_tolerance_m)
     track_tolerance_m: float | None = None
-    zone_buffer_m: float = 0.0  # predicted track at least margin + this from every zone
+    zone_buffer_m: float = 30.0  # predicted track at least margin + this from every zone
     approach_slope_deg: float = 4.0  # glide slope from the approach fix to NAV_LAND
     # Clearance kept from every fence by the autopilot's distance model and on
     # the ellipsoid: fence_tolerance_m + fence_tolerance_fraction x distance from home.

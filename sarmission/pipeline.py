@@ -27,7 +27,7 @@ from sarmission.path import build_path
 from sarmission.planners import get_planner, planner_names
 from sarmission.scenario import load_scenario, localize
 from sarmission.stages import NO_HOOKS, StageHooks
-from sarmission.trackplan import TrackingPlan, choose_tracking
+from sarmission.trackplan import TrackingPlan, choose_tracking, with_zone_room
 from sarmission.types import (
     Cell,
     CellRoute,
@@ -104,6 +104,17 @@ class PlanResult:
         for r in self.results:
             for w in r.parameters.warnings if r.parameters else ():
                 seen.setdefault(w, None)
+        for r in self.results:
+            t = r.tracking
+            if t is not None and t.zone_shortfall_m > 0:
+                seen.setdefault(
+                    f"method {r.method}: the predicted track comes within "
+                    f"{t.clearance_m:.0f} m of a zone's margin, under the "
+                    f"{t.buffer_m:g} m buffer (the plan itself passes that close); "
+                    "raise the zone's margin_m, or set mission.zone_buffer_m to "
+                    "make it an error",
+                    None,
+                )
         for name, reason in self.skipped:
             seen.setdefault(f"method {name} left out: {reason}", None)
         return list(seen)
@@ -200,19 +211,22 @@ def _plan_method(
         with hooks.stage("score", name):
             score = score_route(site, grid, route)
 
-        def build(s: LocalScenario, route=route, name=name) -> tuple[FlightPath, list[Mission]]:
+        def build(
+            s: LocalScenario, room_m: float, route=route, name=name
+        ) -> tuple[FlightPath, list[Mission]]:
             with hooks.stage("path", name):
-                path = build_path(s, grid, route, hooks=hooks)
+                room_site = with_zone_room(s, room_m, [grid.center(c) for c in route.cells])
+                path = build_path(room_site, grid, route, hooks=hooks)
             with hooks.stage("mission", name):
                 return path, build_missions(s, path)
     else:
 
         def build(
-            s: LocalScenario, planned=path_plan, name=name
+            s: LocalScenario, room_m: float, planned=path_plan, name=name
         ) -> tuple[PathPlan, list[Mission]]:
-            if s is not site:  # other arc settings (sarmission.trackplan): lanes placed for them
+            if s is not site or room_m > 0:  # other arc settings or room (sarmission.trackplan)
                 with hooks.stage("planner", name):
-                    planned = planner.plan_path(s, grid)
+                    planned = planner.plan_path(with_zone_room(s, room_m), grid)
             with hooks.stage("mission", name):
                 return planned, build_missions(s, planned.path)
 
@@ -324,6 +338,7 @@ def _tracking_row(t: TrackingPlan | None) -> dict:
         "predicted_zone_clearance_m": t.clearance_m if math.isfinite(t.clearance_m) else None,
         "turn_radius_factor": t.turn_radius_factor,
         "heading_step_deg": t.heading_step_deg,
+        "zone_room_m": t.zone_room_m,
         "navl1_period_s": t.l1.period_s,
         "wp_radius_m": t.l1.wp_radius_m,
         "roll_limit_deg": t.l1.roll_limit_deg,

@@ -95,6 +95,7 @@ def zone_intrusion(site: LocalScenario, track: np.ndarray) -> tuple[float, int, 
     if not keep_outs or len(track) < 2:
         return 0.0, 0, 0.0
     union = shapely.union_all(keep_outs)
+    shapely.prepare(union)
     inside = shapely.intersection(LineString(track), union)
     length = float(inside.length)
     pts = shapely.points(track)
@@ -106,13 +107,26 @@ def zone_intrusion(site: LocalScenario, track: np.ndarray) -> tuple[float, int, 
     return length, entries, depth
 
 
-def check_track(site: LocalScenario, planned: np.ndarray, track: np.ndarray) -> TrackCheck:
-    """Compare ``track`` (local metres, flight order) with the ``planned`` polyline."""
+def check_track(
+    site: LocalScenario,
+    planned: np.ndarray,
+    track: np.ndarray,
+    on_plan: np.ndarray | None = None,
+) -> TrackCheck:
+    """Compare ``track`` (local metres, flight order) with the ``planned`` polyline.
+
+    ``on_plan`` (a predicted track's ``settled`` mask) marks points known to
+    lie on the plan (within 0.01 m, sarmission.tracking.SETTLED_XTRACK_M):
+    their cross-track is taken as 0 instead of measured."""
     track = np.asarray(track, float)
     planned = np.asarray(planned, float)
     if len(track) == 0:
         raise ValueError("an empty track has nothing to check")
-    xt = crosstrack_m(planned, track)
+    if on_plan is None:
+        xt = crosstrack_m(planned, track)
+    else:
+        xt = np.zeros(len(track))
+        xt[~on_plan] = crosstrack_m(planned, track[~on_plan])
     inside, entries, depth = zone_intrusion(site, track)
     return TrackCheck(
         crosstrack_p50_m=float(np.percentile(xt, 50)),

@@ -65,6 +65,9 @@ class PredictedTrack:
     xy: np.ndarray  # (n, 2) local metres, one row per step
     bank_deg: np.ndarray  # (n,) flown bank
     reached: tuple[int, ...]  # step index at which each waypoint was done
+    # (n,) True where the point was laid along a leg the aircraft had settled
+    # on (within SETTLED_XTRACK_M of it); None: every point integrated
+    settled: np.ndarray | None = None
 
 
 def _wrap(a: float) -> float:
@@ -118,6 +121,7 @@ def predict_track(
     lag = settings.roll_tau_s
     eff_g = settings.turn_efficiency * G_MPS2
     xs, ys, banks = [x], [y], [0.0]
+    laid = []  # (first index, count) of each settled stretch
     reached = []
     steps = 0
     for leg in range(n - 1):
@@ -170,6 +174,7 @@ def predict_track(
                 ):
                     k = min(int((settle_to - along) // step_m), max_steps - steps)
                     if k >= _SETTLED_MIN_STEPS:
+                        laid.append((len(xs), k))
                         s = along + step_m * np.arange(1, k + 1)
                         xs.extend((ax + s * ux - xtrack * uy).tolist())
                         ys.extend((ay + s * uy + xtrack * ux).tolist())
@@ -201,4 +206,7 @@ def predict_track(
             if (not last and to_b <= accept) or past:
                 reached.append(len(xs) - 1)
                 break
-    return PredictedTrack(np.column_stack([xs, ys]), np.asarray(banks), tuple(reached))
+    settled = np.zeros(len(xs), bool)
+    for first, k in laid:
+        settled[first : first + k] = True
+    return PredictedTrack(np.column_stack([xs, ys]), np.asarray(banks), tuple(reached), settled)

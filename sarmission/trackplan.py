@@ -40,6 +40,7 @@ from shapely.geometry import LineString
 from sarmission.errors import PlanningError
 from sarmission.mission import has_position
 from sarmission.parameters import bank_deg
+from sarmission.scenario import outer_buffer
 from sarmission.trackcheck import TrackCheck, check_track, planned_xy
 from sarmission.tracking import L1Settings, PredictedTrack, predict_track
 from sarmission.types import Aircraft, Firmware, LocalScenario, Mission
@@ -56,6 +57,11 @@ HEADING_STEPS_DEG = (15.0, 20.0)
 # (NAVL1_PERIOD, WP_RADIUS), best first on SITL's plane: a short L1 distance
 # holds the arcs, and a waypoint accepted a little early rounds each corner.
 GUIDANCE_CANDIDATES = ((8.0, 30.0), (10.0, 30.0), (8.0, 10.0), (12.0, 30.0))
+# The zone buffer when the scenario sets none: the model's error in the turns
+# measured in SITL is under 10 m (docs/sitl.md); three times that.
+DEFAULT_ZONE_BUFFER_M = 30.0
+# Room beyond the predicted shortfall when a path is planned around grown keep-outs.
+ROOM_SPARE_M = 20.0
 
 
 @dataclass(frozen=True)
@@ -70,6 +76,14 @@ class TrackingPlan:
     tuned: bool  # guidance chosen by choose_tracking (False: ArduPlane's defaults)
     tolerance_m: float | None = None  # the bound it was planned to (None: tracking off)
     buffer_m: float = 0.0  # the zone buffer it was planned to
+    zone_room_m: float = 0.0  # keep-outs grown by this for the path (with_zone_room)
+
+    @property
+    def zone_shortfall_m(self) -> float:
+        """How much closer to a zone than margin + buffer the predicted track comes (0: none)."""
+        if self.tolerance_m is None or not math.isfinite(self.clearance_m):
+            return 0.0
+        return max(0.0, self.buffer_m - self.clearance_m)
 
     @property
     def within_bounds(self) -> bool:
@@ -113,6 +127,13 @@ def track_tolerance_m(site: LocalScenario) -> float | None:
     return default_track_tolerance_m(site.scenario.aircraft)
 
 
+def zone_buffer_m(site: LocalScenario) -> float:
+    """The zone buffer the missions are planned to: ``mission.zone_buffer_m``,
+    else DEFAULT_ZONE_BUFFER_M."""
+    buffer = site.scenario.mission.zone_buffer_m
+    return DEFAULT_ZONE_BUFFER_M if buffer is None else buffer
+
+
 def mission_legs(site: LocalScenario, mission: Mission) -> tuple[np.ndarray, np.ndarray]:
     """The positioned items in local metres and, per leg, the speed flown on it
     (the last DO_CHANGE_SPEED before the leg's end, else the cruise speed)."""
@@ -145,7 +166,13 @@ def predict_mission(
     xy, speeds = mission_legs(site, mission)
     step_m = max(1.0, l1.l1_m(float(speeds.min(initial=mission.cruise_speed_mps))) / 20.0)
     track = predict_track(xy, np.maximum(speeds, 1.0), l1, step_m=step_m)
-    return track, check_track(site, xy, track.xy), zone_clearance_m(site, track.xy)
+    check = check_track(site, xy, track.xy, track.settled)
+    return track, check, zone_clearance_m(site, track.xy)
+
+
+def _plan_clearance_m(site: LocalScenario, missions: Sequence[Mission]) -> float:
+    """Least distance of the planned polylines from a zone, minus its margin."""
+    return min(zone_clearance_m(site, planned_xy(site, m)) for m in missions)
 
 
 def _worst(checks: Sequence[tuple[TrackCheck, float]]) -> tuple[TrackCheck, float]:
@@ -191,18 +218,42 @@ def with_arcs(site: LocalScenario, factor: float, step_deg: float) -> LocalScena
     return dataclasses.replace(site, scenario=scenario)
 
 
+def with_zone_room(
+    site: LocalScenario, room_m: float, keep_outside_xy: np.ndarray | None = None
+) -> LocalScenario:
+    """``site`` with every keep-out grown by ``room_m``: what the path stage
+    plans around when the turns beside a zone need room for the tracking
+    bound (the fences and the checks keep the zones as they are). A zone
+    grows at most to 0.9 of its distance from the nearest of
+    ``keep_outside_xy`` (the route's cell centres, which must stay outside)."""
+    if room_m <= 0.0:
+        return site
+    zones = []
+    for z in site.zones:
+        grow = room_m
+        if keep_outside_xy is not None and len(keep_outside_xy):
+            pts = shapely.points(np.asarray(keep_outside_xy, float))
+            grow = min(grow, 0.9 * float(shapely.distance(z.keep_out, pts).min()))
+        zones.append(dataclasses.replace(z, keep_out=outer_buffer(z.keep_out, grow)))
+    return dataclasses.replace(site, zones=tuple(zones))
+
+
+Build = Callable[[LocalScenario, float], tuple[T, Sequence[Mission]]]
+
+
 def choose_tracking(
-    site: LocalScenario, build: Callable[[LocalScenario], tuple[T, Sequence[Mission]]]
+    site: LocalScenario, build: Build
 ) -> tuple[TrackingPlan, LocalScenario, T, list[Mission]]:
     """Arc settings and guidance parameters whose predicted track keeps within
     the tolerance (:func:`track_tolerance_m`) of the plan and
     ``mission.zone_buffer_m`` clear of the zones (see the module docstring).
-    ``build`` turns a scenario into its missions. Returns the choice, the
-    scenario with the chosen arc settings, and its missions. PlanningError
-    when no candidate keeps clear of the zones."""
+    ``build(scenario, room_m)`` turns a scenario into its path and missions,
+    the path planned around keep-outs grown by ``room_m``. Returns the choice,
+    the scenario with the chosen arc settings, and its missions.
+    PlanningError when no candidate keeps clear of the zones."""
     tolerance = track_tolerance_m(site)
-    buffer = site.scenario.mission.zone_buffer_m
-    path, missions = build(site)
+    buffer = zone_buffer_m(site)
+    path, missions = build(site, 0.0)
     missions = list(missions)
     if tolerance is None:
         return scenario_tracking(site, missions), site, path, missions
@@ -213,36 +264,65 @@ def choose_tracking(
     settings = site.scenario.mission
     best = None  # (xtrack, plan, site, path, missions) with the zones cleared
     closest = own.clearance_m
+    nearest = (closest, own, site, path, missions)  # the most clearance, when none clears
     if closest >= buffer:
         best = (own.predicted_xtrack_m, own, site, path, missions)
+    room = 0.0
+
+    def built(factor: float, step: float, room_m: float):
+        tuned = with_arcs(site, factor, step)
+        try:
+            built_path, items = build(tuned, room_m)
+        except PlanningError:
+            return None  # wider turns or keep-outs that no longer fit the area or the item limit
+        return tuned, built_path, list(items)
 
     def candidates():
-        yield settings.turn_radius_factor, settings.heading_step_deg, site, path, missions
+        nonlocal room
+        yield settings.turn_radius_factor, settings.heading_step_deg, (site, path, missions)
+        if best is None:
+            # the plan itself passes too close: room beside the zones for the
+            # track's excursion, on the scenario's own arcs first
+            room = buffer - closest + ROOM_SPARE_M
+            roomy = built(settings.turn_radius_factor, settings.heading_step_deg, room)
+            yield settings.turn_radius_factor, settings.heading_step_deg, roomy
+            if (
+                best is None
+                and settings.zone_buffer_m is None
+                and (roomy is None or _plan_clearance_m(site, roomy[2]) < buffer)
+            ):
+                return  # the plan itself passes too close (a lane ending beside a zone)
         for factor in TURN_RADIUS_FACTORS:
             if factor < settings.turn_radius_factor:
                 continue
             for step in HEADING_STEPS_DEG:
-                tuned = with_arcs(site, factor, step)
-                try:
-                    built_path, built = build(tuned)
-                except PlanningError:
-                    continue  # wider turns that no longer fit the area or the item limit
-                yield factor, step, tuned, built_path, list(built)
+                yield factor, step, built(factor, step, room)
 
-    for factor, step, tuned, built_path, built in candidates():
+    for factor, step, candidate in candidates():
+        if candidate is None:
+            continue
+        tuned, built_path, items = candidate
         for k, (period, wp_radius) in enumerate(GUIDANCE_CANDIDATES):
             l1 = L1Settings(period, wp_radius_m=wp_radius, roll_limit_deg=roll)
-            check, clearance = _worst([predict_mission(tuned, m, l1)[1:] for m in built])
-            closest = max(closest, clearance)
+            # the clearance is measured from the zones themselves (site), not the grown ones
+            check, clearance = _worst([predict_mission(site, m, l1)[1:] for m in items])
             xtrack = check.crosstrack_max_m
+            plan = TrackingPlan(l1, factor, step, check, clearance, True, tolerance, buffer, room)
+            if clearance > closest:
+                closest = clearance
+                nearest = (clearance, plan, tuned, built_path, items)
             if clearance >= buffer:
-                plan = TrackingPlan(l1, factor, step, check, clearance, True, tolerance, buffer)
                 if best is None or xtrack < best[0]:
-                    best = (xtrack, plan, tuned, built_path, built)
+                    best = (xtrack, plan, tuned, built_path, items)
                 if xtrack <= tolerance:
-                    return plan, tuned, built_path, built
+                    return plan, tuned, built_path, items
             if k == 0 and xtrack > 2.0 * tolerance:
                 break  # far off with the best guess: a wider radius, not other gains
+    if best is None and site.scenario.mission.zone_buffer_m is None:
+        # the default buffer is kept where it can be: here the plan itself
+        # passes too close (a lane ending beside a zone); the most clearance found
+        _, plan, tuned, built_path, items = nearest
+        return plan, tuned, built_path, items
     if best is None:
         raise PlanningError(
             f"no arc radius and guidance setting keeps the predicted track "
@@ -250,5 +330,5 @@ def choose_tracking(
             "raise the zones' margin_m, lower mission.zone_buffer_m, "
             "or set mission.tracking = false",
         )
-    _, plan, tuned, built_path, built = best
-    return plan, tuned, built_path, built
+    _, plan, tuned, built_path, items = best
+    return plan, tuned, built_path, items

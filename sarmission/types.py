@@ -116,7 +116,10 @@ class MissionSettings:
     # None: the default for the aircraft, max(25 m, 0.1 sensor radius)
     # (trackplan.default_track_tolerance_m)
     track_tolerance_m: float | None = None
-    zone_buffer_m: float = 30.0  # predicted track at least margin + this from every zone
+    # the predicted track at least margin + this from every zone (PlanningError
+    # when no setting keeps it); None: 30 m where the plan allows it
+    # (trackplan.zone_buffer_m)
+    zone_buffer_m: float | None = None
     approach_slope_deg: float = 4.0  # glide slope from the approach fix to NAV_LAND
     # Clearance kept from every fence by the autopilot's distance model and on
     # the ellipsoid: fence_tolerance_m + fence_tolerance_fraction x distance from home.

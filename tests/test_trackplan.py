@@ -13,7 +13,7 @@ from sarmission.errors import PlanningError
 from sarmission.parameters import read_parm_values
 from sarmission.pipeline import comparison_rows, plan_scenario, plan_site, write_plan_result
 from sarmission.scenario import localize, parse_scenario
-from sarmission.trackplan import airframe_roll_limit_deg, predict_mission
+from sarmission.trackplan import airframe_roll_limit_deg, predict_mission, track_tolerance_m
 
 ROOT = Path(__file__).resolve().parents[1]
 UAV = ROOT / "examples" / "uav_sitl.toml"
@@ -21,17 +21,24 @@ UAV = ROOT / "examples" / "uav_sitl.toml"
 
 @pytest.fixture(scope="module")
 def uav_plan():
-    return plan_scenario(UAV, "lanes,trapezoidal,optimised")
+    return plan_scenario(UAV, "lanes,trapezoidal,optimised,sweep")
 
 
-def test_every_method_is_predicted_within_the_tolerance_and_clear_of_the_zone(uav_plan):
+def test_by_default_every_method_is_predicted_within_the_tolerance_and_clear_of_the_zone(
+    uav_plan,
+):
+    # the example sets no tracking lines: the defaults, 25 m and 30 m here
     mission = uav_plan.site.scenario.mission
+    assert mission.tracking and mission.track_tolerance_m is None
+    assert mission.zone_buffer_m is None
+    assert track_tolerance_m(uav_plan.site) == 25.0
     roll = airframe_roll_limit_deg(uav_plan.site.scenario.aircraft)
     for r in uav_plan.results:
         t = r.tracking
         assert t.tuned
-        assert t.predicted_xtrack_m <= mission.track_tolerance_m, r.method
-        assert t.clearance_m >= mission.zone_buffer_m, r.method
+        assert t.tolerance_m == 25.0 and t.buffer_m == 30.0
+        assert t.predicted_xtrack_m <= 25.0, r.method
+        assert t.clearance_m >= 30.0, r.method
         assert t.l1.roll_limit_deg <= roll + 1e-9
         assert t.turn_radius_factor >= 1.0
         # the figures are those of the missions as built, not of some other candidate
@@ -53,11 +60,13 @@ def test_the_parameter_file_sets_the_guidance_the_track_was_predicted_with(uav_p
         assert rows[r.method]["predicted_xtrack_m"] == r.tracking.predicted_xtrack_m
 
 
-def _uav_text(zone_centre_y_m: float, buffer_m: float, radius_m: float = 150.0) -> str:
+def _uav_text(zone_centre_y_m: float, buffer_m: float | None, radius_m: float = 150.0) -> str:
     text = UAV.read_text()
     text = text.replace("center_xy_m = [1350, 1760]", f"center_xy_m = [1350, {zone_centre_y_m}]")
     text = text.replace("radius_m = 200", f"radius_m = {radius_m}")
-    return text.replace("zone_buffer_m = 30 ", f"zone_buffer_m = {buffer_m} ")
+    if buffer_m is None:
+        return text
+    return text.replace("[mission]\n", f"[mission]\nzone_buffer_m = {buffer_m}\n")
 
 
 def _site(text: str):
@@ -72,7 +81,7 @@ def test_a_zone_150_m_beside_the_northern_lane_is_kept_clear_by_the_buffer():
     plan = plan_site(site, ["lanes"])
     t = plan.results[0].tracking
     assert t.clearance_m >= 40.0
-    assert t.predicted_xtrack_m <= site.scenario.mission.track_tolerance_m
+    assert t.predicted_xtrack_m <= track_tolerance_m(site)
 
 
 def test_a_buffer_no_track_can_keep_is_a_planning_error():
@@ -81,9 +90,24 @@ def test_a_buffer_no_track_can_keep_is_a_planning_error():
         plan_site(site, ["lanes"])
 
 
-def test_untuned_missions_are_still_predicted_and_reported():
+def test_tracking_off_flies_the_arcs_as_set_and_only_predicts():
+    site = _site(UAV.read_text().replace("[mission]\n", "[mission]\ntracking = false\n"))
+    plan = plan_site(site, ["lanes"])
+    t = plan.results[0].tracking
+    assert not t.tuned and t.tolerance_m is None
+    assert t.turn_radius_factor == 1.0 and t.heading_step_deg == 40.0
+    # flown with ArduPlane's defaults, the bulb turns swing far off the plan
+    assert t.predicted_xtrack_m > 25.0
+    assert "NAVL1_PERIOD" not in {p.name for p in plan.results[0].parameters.parameters}
+
+
+def test_a_paper_scale_aircraft_is_predicted_once_and_not_searched():
+    # r_s 40 km: the default tolerance is 4 km, and ArduPlane's default guidance
+    # already keeps within it, so the missions are the scenario's own
     plan = plan_scenario(ROOT / "examples" / "paper_no_zones.toml", "trapezoidal")
     r = plan.results[0]
+    assert r.tracking.tolerance_m == 4000.0
+    assert r.tracking.within_bounds
     assert not r.tracking.tuned
     assert r.tracking.l1.period_s == 17.0 and r.tracking.l1.wp_radius_m == 90.0
     assert r.predicted_xtrack_m > 0

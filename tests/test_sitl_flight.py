@@ -1,12 +1,17 @@
-"""Fly the UAV-scale example in ArduPlane SITL and check the track against the plan.
+"""Fly UAV-scale cases in ArduPlane SITL and check the track against the plan.
+
+Both cases (examples/uav_sitl.toml, bench/scenarios/uav_sitl_rect.toml) have
+lanes narrower than the turn diameter and a zone beside the lanes, and set
+no tracking lines: the missions are planned with the default tracking
+settings (sarmission.trackplan).
 
 Skipped, with the reason, when ARDUPLANE_SITL does not name the simulator
 binary (tests/sitl.py, docs/sitl.md). The flight loads the mission's .parm
 over MAVLink (PARAM_SET, read back), uploads the .plan with ``sarmission
 upload``, arms in AUTO and records GLOBAL_POSITION_INT at 10 Hz until the
 aircraft disarms after landing; sarmission.trackcheck compares the track with
-the planned polyline. About 14 simulated minutes, under 2 minutes of wall
-clock at --speedup 8.
+the planned polyline. About 14-16 simulated minutes each, about 2 minutes of
+wall clock at --speedup 8.
 """
 
 from __future__ import annotations
@@ -26,11 +31,21 @@ SPEEDUP = int(os.environ.get("SITL_SPEEDUP", "8"))
 pytestmark = pytest.mark.skipif(sitl_binary() is None, reason=skip_reason())
 
 
-def test_the_uav_example_is_flown_as_planned(tmp_path):
-    plan = plan_scenario(ROOT / "examples" / "uav_sitl.toml", "lanes")
+@pytest.mark.parametrize(
+    ("scenario", "method"),
+    [
+        ("examples/uav_sitl.toml", "lanes"),
+        ("bench/scenarios/uav_sitl_rect.toml", "trapezoidal"),
+    ],
+)
+def test_a_uav_mission_planned_with_the_defaults_is_flown_as_planned(tmp_path, scenario, method):
+    plan = plan_scenario(ROOT / scenario, method)
     out = tmp_path / "out"
     write_plan_result(out, plan)
     site, r = plan.site, plan.results[0]
+    mission = site.scenario.mission
+    assert mission.tracking and mission.track_tolerance_m is None and mission.zone_buffer_m is None
+    assert r.tracking.within_bounds, r.tracking
     airport = site.scenario.airport
     heading = site.scenario.runway_heading_deg or 0.0
     track = fly_mission(

@@ -84,6 +84,22 @@ def test_a_zone_150_m_beside_the_northern_lane_is_kept_clear_by_the_buffer():
     assert t.predicted_xtrack_m <= track_tolerance_m(site)
 
 
+def test_a_zone_beside_a_lane_end_gets_room_in_the_path_for_the_buffer():
+    # the zone's edge 20 m from the northern lane's cell centres: the bulb turns
+    # there swing into it unless the path is planned around a grown keep-out
+    site = _site(_uav_text(1520, None))
+    plan = plan_site(site, ["lanes"])
+    t = plan.results[0].tracking
+    assert t.zone_room_m > 0.0
+    assert t.buffer_m == 30.0 and t.clearance_m >= 30.0 and t.zone_shortfall_m == 0.0
+    assert t.predicted_xtrack_m <= 25.0
+    assert not [w for w in plan.warnings() if "buffer" in w]
+    # the fence is the zone's own, not the grown keep-out
+    off = _site(_uav_text(1520, None).replace("[mission]\n", "[mission]\ntracking = false\n"))
+    untuned = plan_site(off, ["lanes"]).results[0]
+    assert plan.results[0].missions[0].fence == untuned.missions[0].fence
+
+
 def test_a_buffer_no_track_can_keep_is_a_planning_error():
     site = _site(_uav_text(1650, 400))
     with pytest.raises(PlanningError, match="clear of the zones"):

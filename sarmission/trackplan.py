@@ -102,11 +102,12 @@ class TrackingPlan:
 
 def airframe_roll_limit_deg(aircraft: Aircraft) -> float:
     """The steepest bank the autopilot may command: ``max_roll_deg``, or the
-    bank of a turn of r_min at the fastest planned speed."""
+    bank of a turn of r_min at the fastest planned speed, rounded up to the
+    0.1 degree the parameter file writes (so r_min turns stay flyable)."""
     if aircraft.max_roll_deg is not None:
         return aircraft.max_roll_deg
     fastest = max(aircraft.search_speed_mps, aircraft.transit_speed_mps)
-    return bank_deg(fastest, aircraft.min_turn_radius_m)
+    return math.ceil(bank_deg(fastest, aircraft.min_turn_radius_m) * 10.0 - 1e-9) / 10.0
 
 
 def default_track_tolerance_m(aircraft: Aircraft) -> float:

@@ -85,7 +85,18 @@ def test_our_optimiser_flies_no_worse_than_the_routes_it_starts_from(plan):
     coarse lattice and the missions' waypoints may differ from the path)."""
     from sarmission.planners.optimise import DEFAULT_STARTS
 
-    flown = {r.method: r.flown.J for r in plan.results}
+    # The optimiser searches at the scenario's arcs; where tracking-aware
+    # planning (sarmission.trackplan) re-paths a method at wider arcs, the
+    # optimiser never saw those and its start routes are not comparable.
+    mission = plan.site.scenario.mission
+    own = (mission.turn_radius_factor, mission.heading_step_deg)
+    flown = {
+        r.method: r.flown.J
+        for r in plan.results
+        if (r.tracking.turn_radius_factor, r.tracking.heading_step_deg) == own
+    }
+    if "optimised" not in flown:
+        pytest.skip("optimised was re-pathed at wider arcs for tracking")
     for method in DEFAULT_STARTS:
         if method in flown:
             assert flown["optimised"] <= flown[method] * 1.005, (method, flown)

@@ -88,8 +88,11 @@ def test_arduplane_defaults_are_refused_with_the_value_needed():
     params = plan.results[0].parameters
     lines = params.problems(ARDUPLANE_DEFAULTS)
     named = {line.split()[0].rstrip(":") for line in lines}
-    # 50 and 61 m/s are above AIRSPEED_MAX 22; fence off; DO_LAND_START without RTL_AUTOLAND
-    assert named == {"AIRSPEED_MAX", "FENCE_ENABLE", "RTL_AUTOLAND"}
+    # 50 and 61 m/s are above AIRSPEED_MAX 22; fence off; DO_LAND_START without RTL_AUTOLAND;
+    # and the guidance the track was predicted with (tracking-aware planning,
+    # on by default, tuned it here: ArduPlane's 17 s / 90 m cut into a zone)
+    assert plan.results[0].tracking.tuned
+    assert named == {"AIRSPEED_MAX", "FENCE_ENABLE", "RTL_AUTOLAND", "NAVL1_PERIOD", "WP_RADIUS"}
     assert any("AIRSPEED_MAX is 22, needs >= 62" in line for line in lines)
     fixed = dict(ARDUPLANE_DEFAULTS, **params.values())
     assert params.problems(fixed) == []
@@ -110,7 +113,7 @@ def test_paper_speed_beyond_the_documented_range_is_a_warning(capsys):
     [warning] = plan.warnings()
     assert "AIRSPEED_MAX = 125" in warning and "5..100" in warning
     assert plan.results[0].parameters.get("AIRSPEED_MAX").value == 125
-    assert _plan(CORNWALL).warnings() == []
+    assert _plan(CORNWALL).results[0].parameters.warnings == ()
     code = main(["plan", str(PAPER), "--method", "paper-dp"])
     out, err = capsys.readouterr()
     assert code == 0

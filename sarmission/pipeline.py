@@ -27,7 +27,7 @@ from sarmission.path import build_path
 from sarmission.planners import get_planner, planner_names
 from sarmission.scenario import load_scenario, localize
 from sarmission.stages import NO_HOOKS, StageHooks
-from sarmission.trackplan import TrackingPlan, choose_tracking
+from sarmission.trackplan import TrackingPlan, choose_tracking, with_zone_room
 from sarmission.types import (
     Cell,
     CellRoute,
@@ -104,6 +104,17 @@ class PlanResult:
         for r in self.results:
             for w in r.parameters.warnings if r.parameters else ():
                 seen.setdefault(w, None)
+        for r in self.results:
+            t = r.tracking
+            if t is not None and t.zone_shortfall_m > 0:
+                seen.setdefault(
+                    f"method {r.method}: the predicted track comes within "
+                    f"{t.clearance_m:.0f} m of a zone's margin, under the "
+                    f"{t.buffer_m:g} m buffer (the plan itself passes that close); "
+                    "raise the zone's margin_m, or set mission.zone_buffer_m to "
+                    "make it an error",
+                    None,
+                )
         for name, reason in self.skipped:
             seen.setdefault(f"method {name} left out: {reason}", None)
         return list(seen)
@@ -201,20 +212,26 @@ def _plan_method(
         with hooks.stage("score", name):
             score = score_route(site, grid, route)
 
-        def build(s: LocalScenario, route=route, name=name) -> tuple[FlightPath, list[Mission]]:
+        def build(
+            s: LocalScenario, room_m: float, route=route, name=name
+        ) -> tuple[FlightPath, list[Mission]]:
             with hooks.stage("path", name):
-                path = build_path(s, grid, route, hooks=hooks)
+                room_site = with_zone_room(s, room_m, [grid.center(c) for c in route.cells])
+                path = build_path(room_site, grid, route, hooks=hooks)
             with hooks.stage("mission", name):
                 return path, build_missions(s, path)
     else:
 
         def build(
-            s: LocalScenario, path=path_plan.path, name=name
-        ) -> tuple[FlightPath, list[Mission]]:
+            s: LocalScenario, room_m: float, planned=path_plan, name=name
+        ) -> tuple[PathPlan, list[Mission]]:
+            if s is not site or room_m > 0:  # other arc settings or room (sarmission.trackplan)
+                with hooks.stage("planner", name):
+                    planned = planner.plan_path(with_zone_room(s, room_m), grid)
             with hooks.stage("mission", name):
-                return path, build_missions(s, path)
+                return planned, build_missions(s, planned.path)
 
-    result = _shared_stage(site, name, build, route, score, plan_time_s, path_plan, hooks)
+    result = _shared_stage(site, name, build, route, score, plan_time_s, hooks)
     return replace(result, effect=effectiveness(site, grid, result.path, poc))
 
 
@@ -225,13 +242,15 @@ def _shared_stage(
     route: CellRoute | None,
     score: RouteScore | None,
     plan_time_s: float,
-    path_plan: PathPlan | None,
     hooks: StageHooks,
 ) -> MethodResult:
     """Everything after the FlightPath, the same for both kinds of planner.
-    ``build(site)`` gives the path and its missions; the tracking choice
-    (sarmission.trackplan) may call it again with other arc settings."""
-    tracking, flown_site, path, built = choose_tracking(site, build)
+    ``build(site)`` gives the path (a path planner's PathPlan) and its
+    missions; the tracking choice (sarmission.trackplan) may call it again
+    with other arc settings."""
+    tracking, flown_site, built_path, built = choose_tracking(site, build)
+    path_plan = built_path if isinstance(built_path, PathPlan) else None
+    path = built_path.path if path_plan is not None else built_path
     missions = tuple(built)
     path_time_s = flight_time_s(flown_site, path)
     with hooks.stage("coverage", name):
@@ -320,6 +339,7 @@ def _tracking_row(t: TrackingPlan | None) -> dict:
         "predicted_zone_clearance_m": t.clearance_m if math.isfinite(t.clearance_m) else None,
         "turn_radius_factor": t.turn_radius_factor,
         "heading_step_deg": t.heading_step_deg,
+        "zone_room_m": t.zone_room_m,
         "navl1_period_s": t.l1.period_s,
         "wp_radius_m": t.l1.wp_radius_m,
         "roll_limit_deg": t.l1.roll_limit_deg,

@@ -19,7 +19,13 @@ import numpy as np
 
 from sarmission.dubins import Piece, Pose
 from sarmission.errors import PlanningError
-from sarmission.path import discretize, drop_repeated_points, join_pulling_back, phased_path
+from sarmission.path import (
+    airport_legs,
+    discretize,
+    drop_repeated_points,
+    join_pulling_back,
+    phased_path,
+)
 from sarmission.swaths import Swath
 from sarmission.transit import Airspace
 from sarmission.types import FlightPath, LocalScenario
@@ -74,8 +80,15 @@ def fly_lanes(
             headings[k] = _heading(a, seq[k + 1][0], headings[k])
     airport = (float(site.airport_xy[0]), float(site.airport_xy[1]))
     joins = [_join(air, seq, headings, k, radius_m) for k in range(len(seq) - 1)]
-    out = air.transit(airport, Pose(*seq[0][0], headings[0]), radius_m)
-    home = air.transit(Pose(*seq[-1][1], headings[-1]), airport, radius_m)
+    out, home = airport_legs(
+        site,
+        air,
+        Pose(*seq[0][0], headings[0]),
+        Pose(*seq[-1][1], headings[-1]),
+        fly_radius_m,
+        radius_m,
+        step_rad,
+    )
     search: list[Piece] = []
     for k, (a, b) in enumerate(seq):
         if a != b:

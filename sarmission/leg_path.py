@@ -37,6 +37,7 @@ from sarmission.iamsar import XY, Leg
 from sarmission.path import (
     _check_turn_size,
     _settings,
+    airport_legs,
     discretize,
     drop_repeated_points,
     join_pulling_back,
@@ -151,13 +152,19 @@ def fly_legs(
         )
     arcs = _fillet(seq, radius)
     air = Airspace([z.keep_out for z in site.zones], inner_margin_m=radius - fly_r)
-    airport = (float(site.airport_xy[0]), float(site.airport_xy[1]))
     joins = []
     for i in range(len(seq) - 1):
         arc = _arc(seq, i, radius) if i in arcs else None
         joins.append(arc if arc and air.pieces_clear(arc) else _join(air, seq, i, radius))
-    out = air.transit(airport, Pose(*seq[0][0], _heading(*seq[0])), radius)
-    home = air.transit(Pose(*seq[-1][1], _heading(*seq[-1])), airport, radius)
+    out, home = airport_legs(
+        site,
+        air,
+        Pose(*seq[0][0], _heading(*seq[0])),
+        Pose(*seq[-1][1], _heading(*seq[-1])),
+        fly_r,
+        radius,
+        step,
+    )
     search: list[Piece] = []
     for i, (a, b) in enumerate(seq):
         search.append(Piece(Pose(*a, _heading(a, b)), "S", math.dist(a, b)))

@@ -638,6 +638,27 @@ def build_path(
     return phased_path(site, xy, s, s0, s1, fly_r)
 
 
+def airport_legs(
+    site: LocalScenario,
+    air: Airspace,
+    first: Pose,
+    last: Pose,
+    fly_r: float,
+    radius: float,
+    step: float,
+) -> tuple[list[Piece], list[Piece]]:
+    """Take-off and landing for a path whose search starts at ``first`` and ends
+    at ``last``, as :func:`build_path` flies them: the airport to the climb fix
+    on the runway heading, then a transit to ``first``; a transit from ``last``
+    to the approach fix, then the final to the airport (:mod:`sarmission.runway`).
+    Shared by the path planners (lanes, pattern legs)."""
+    rwy = build_runway(site, last.xy, fly_r, radius * step, air.segment_clear)
+    takeoff, landing = rwy.takeoff_poses(), rwy.landing_poses()
+    out = _lane_pieces(air, takeoff, radius) + air.transit(takeoff[-1], first, radius)
+    home = air.transit(last, landing[0], radius) + _lane_pieces(air, landing, radius)
+    return out, home
+
+
 PULL_BACK = (0.5, 1.0, 1.5, 2.0)  # of r: how far a lane or leg end may be pulled back for a join
 
 

@@ -405,6 +405,23 @@ def _with_parm_roll(fp: FlightParameters, mission_file) -> FlightParameters:
     )
     params = list(fp.parameters)
     params.insert(3, roll)
+    if fp.firmware is Firmware.ARDUPILOT:
+        # the guidance the track was predicted with, when the plan set it
+        why = f"the track was predicted with it ({parm.name})"
+        if "NAVL1_PERIOD" in values:
+            params.append(
+                Parameter(
+                    "NAVL1_PERIOD",
+                    values["NAVL1_PERIOD"],
+                    Rule.EQUAL,
+                    why,
+                    documented_range=(1.0, 60.0),
+                )
+            )
+        if "WP_RADIUS" in values:
+            params.append(
+                Parameter("WP_RADIUS", values["WP_RADIUS"], Rule.EQUAL, why, integer=True)
+            )
     return FlightParameters(fp.firmware, tuple(params), fp.warnings)
 
 

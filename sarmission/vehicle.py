@@ -304,6 +304,8 @@ ARDUPLANE_DEFAULT_PARAMS: dict[str, int | float] = {
     "FENCE_ALT_MAX": 100.0,
     "FENCE_RADIUS": 300.0,
     "RTL_AUTOLAND": 0,
+    "NAVL1_PERIOD": 17.0,  # AP_L1_Control
+    "WP_RADIUS": 90.0,
 }
 # PX4 fixed-wing defaults (FW_* module parameters, geofence GF_ACTION hold).
 PX4_DEFAULT_PARAMS: dict[str, int | float] = {

@@ -43,6 +43,9 @@ def test_upload_refuses_default_params_then_sets_them(written, capsys):
             "AIRSPEED_MAX",
             "FENCE_ENABLE",
             "RTL_AUTOLAND",
+            # the guidance the track was predicted with, read from the .parm beside the .plan
+            "NAVL1_PERIOD",
+            "WP_RADIUS",
         ]
         assert lines[0].startswith("AIRSPEED_MAX is 22, needs >= 62")
         assert lines[1].startswith("FENCE_ENABLE is 0, needs = 1")
@@ -57,6 +60,9 @@ def test_upload_refuses_default_params_then_sets_them(written, capsys):
         assert report.values["AIRSPEED_MAX"] == 62
         assert report.values["FENCE_ENABLE"] == 1
         assert report.values["RTL_AUTOLAND"] == 3
+        guidance = {p.name: p.value for p in result.parameters.parameters}
+        assert report.values["NAVL1_PERIOD"] == guidance["NAVL1_PERIOD"] != 17
+        assert report.values["WP_RADIUS"] == guidance["WP_RADIUS"] != 90
         # set only what was wrong: the defaults that fit the plan stay
         assert report.values["AIRSPEED_MIN"] == ARDUPLANE_DEFAULT_PARAMS["AIRSPEED_MIN"]
         assert report.values["ROLL_LIMIT_DEG"] == ARDUPLANE_DEFAULT_PARAMS["ROLL_LIMIT_DEG"]

@@ -36,6 +36,8 @@ pytestmark = pytest.mark.skipif(sitl_binary() is None, reason=skip_reason())
     [
         ("examples/uav_sitl.toml", "lanes"),
         ("bench/scenarios/uav_sitl_rect.toml", "trapezoidal"),
+        # a path planner: its lanes, and its take-off and landing along the runway
+        ("examples/uav_sitl.toml", "sweep"),
     ],
 )
 def test_a_uav_mission_planned_with_the_defaults_is_flown_as_planned(tmp_path, scenario, method):

@@ -206,3 +206,24 @@ def test_geofence_over_the_item_limit_is_refused_before_planning(tmp_path, capsy
     text = scenario_text(extra=_rectangles(100))
     line = _plan(tmp_path, capsys, text)
     assert "geofence needs 400 items, over the limit max_fence_items = 84" in line
+
+
+def test_the_most_circle_zones_the_ceilings_allow_plan_and_stay_clear(tmp_path, capsys):
+    """31 circles of 50 m (the zone-vertex ceiling) once took minutes in the
+    transit graph (1,984 corners, 2 million corner pairs); the plan is written
+    and no leg enters a zone. Time: bench/bench_zones.py."""
+    import numpy as np
+    from shapely.geometry import LineString
+
+    from sarmission.pipeline import plan_scenario
+
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(scenario_text(extra=_circles(31)), encoding="utf-8")
+    out_dir = tmp_path / "out"
+    assert main(["plan", str(scenario), "--out", str(out_dir)]) == 0, capsys.readouterr().err
+    assert (out_dir / "mission.plan").is_file()
+    plan = plan_scenario(scenario, "paper-dp")
+    line = LineString(np.asarray(plan.results[0].path.xy()))
+    assert len(plan.site.zones) == 31
+    for zone in plan.site.zones:
+        assert line.intersection(zone.keep_out).length < 1e-6

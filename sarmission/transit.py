@@ -161,13 +161,8 @@ class TransitGraph:
         if self._blocker is None or len(a) == 0:
             return np.ones(len(a), dtype=bool)
         segs = shapely.linestrings(np.stack([a, b], axis=1))
-        if len(self.obstacles) < 4:
-            crossing = shapely.intersects(segs, self._blocker)
-            if crossing.any():
-                # touching a zone's boundary is fine, entering its interior is not
-                crossing[crossing] = ~shapely.touches(segs[crossing], self._blocker)
-            return ~crossing
-        # many zones: each segment against the few it meets, not the whole union
+        # each segment against the zones it meets; touching a zone's boundary
+        # is fine, entering its interior is not
         seg_i, obs_i = self._tree.query(segs, predicate="intersects")
         enters = ~shapely.touches(segs[seg_i], self._obstacle_array[obs_i])
         visible = np.ones(len(a), dtype=bool)

@@ -42,16 +42,24 @@ def grown(site):
     )
 
 
+def _f(value, fmt: str, scale: float = 1.0) -> str:
+    """A grid-model figure, or "-" for a path planner (no cell route to score)."""
+    return "-" if value is None else format(value * scale, fmt)
+
+
 def table(rows) -> str:
     out = [
-        "| method | J | length km | flight time s | missed % | re-search % | flown km | flown coverage % | plan s |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| method | flown J | J | length km | flight time s | missed % | re-search % "
+        "| flown km | flown missed % | flown re-search % | plan s |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         out.append(
-            f"| {r['method']} | {r['J']:.4f} | {r['length_m'] / 1e3:.1f} | {r['flight_time_s']:.1f} "
-            f"| {100 * r['missed_rate']:.2f} | {100 * r['research_rate']:.2f} "
-            f"| {r['path_length_m'] / 1e3:.1f} | {100 * r['path_coverage_rate']:.2f} | {r['plan_time_s']:.2f} |"
+            f"| {r['method']} | {r['flown_J']:.4f} | {_f(r['J'], '.4f')} "
+            f"| {_f(r['length_m'], '.1f', 1e-3)} | {_f(r['flight_time_s'], '.1f')} "
+            f"| {_f(r['missed_rate'], '.2f', 100)} | {_f(r['research_rate'], '.2f', 100)} "
+            f"| {r['flown_length_m'] / 1e3:.1f} | {100 * r['flown_missed_rate']:.2f} "
+            f"| {100 * r['flown_research_rate']:.2f} | {r['plan_time_s']:.2f} |"
         )
     return "\n".join(out)
 
@@ -73,13 +81,19 @@ def main() -> int:
             ("cells of 2 r_s over the area", site),
             ("area grown by r_s (lattice reading)", grown(site)),
         ):
-            plan = plan_site(s, planner_names("cells"))  # the grid methods of Table 3
+            # the grid methods of Table 3, and our path planner beside them
+            plan = plan_site(s, [*planner_names("cells"), "sweep"])
             g = plan.grid
             print(f"\n### {label}: {variant}\n")
             print(
                 f"{g.nx} x {g.ny} cells of {g.cell_size_m / 1e3:g} km, {int(g.searchable.sum())} searchable.\n"
             )
             print(table(comparison_rows(plan)))
+            best = plan.best()
+            print(
+                f"\nbest flown J: {best.method} ({best.flown.J:.4f}); "
+                f"lower bound on flown J {plan.flown_bound:.4f}"
+            )
             opt = next((r for r in plan.results if r.method == "optimised"), None)
             if opt is not None and opt.route.notes:
                 print(f"\noptimised: {opt.route.notes}")

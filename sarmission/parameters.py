@@ -29,7 +29,9 @@ PX4 (parameter metadata of the fixed-wing modules): ``FW_AIRSPD_MIN`` /
 ``FW_AIRSPD_TRIM`` the transit speed, ``FW_R_LIM`` (35..75 degrees) no lower
 than the bank, ``GF_ACTION`` >= 2 (hold, return, terminate or land: 0 and 1
 do not act on a breach). PX4 enforces an uploaded geofence without an enable
-parameter.
+parameter. A PX4 plan tuned for its track (sarmission.trackplan) also sets
+``NPFG_PERIOD`` (1..100 s) and ``NPFG_SW_DST_MLT`` (0.1..1), and FW_R_LIM at
+the limit the track was predicted with (sarmission.tracking_px4).
 
 A value a firmware documents as out of range (the paper's 125 m/s transit is
 beyond AIRSPEED_MAX's 100 m/s) is a warning naming the parameter and its
@@ -192,35 +194,83 @@ def flight_parameters(
     With ``tracking`` (a :class:`sarmission.trackplan.TrackingPlan` chosen for
     these missions) an ArduPilot file also sets the guidance the track was
     predicted with: NAVL1_PERIOD and WP_RADIUS, and ROLL_LIMIT_DEG at the
-    chosen limit (still required no lower than the planned turns' bank)."""
+    chosen limit (still required no lower than the planned turns' bank); a
+    PX4 file NPFG_PERIOD, NPFG_SW_DST_MLT and FW_R_LIM alike
+    (sarmission.tracking_px4; NAV_ACC_RAD is left alone: a fixed-wing PX4
+    accepts its waypoints at NPFG's switch distance)."""
     scenario = site.scenario
     fly_r = scenario.aircraft.min_turn_radius_m * scenario.mission.turn_radius_factor
     fp = mission_parameters(missions, fly_r, scenario.mission.firmware)
-    if tracking is None or not tracking.tuned or fp.firmware is not Firmware.ARDUPILOT:
+    if tracking is None or not tracking.tuned:
         return fp
+    if fp.firmware is Firmware.PX4:
+        return _with_px4_guidance(fp, tracking.l1)
     return _with_guidance(fp, tracking.l1)
 
 
 def _with_guidance(fp: FlightParameters, l1) -> FlightParameters:
     why = "the track was predicted with it (sarmission.tracking)"
-    params = []
-    for p in fp.parameters:
-        if p.name == "ROLL_LIMIT_DEG":
-            limit = round(l1.roll_limit_deg, 1)
-            p = Parameter(
-                p.name,
-                limit,
-                Rule.AT_LEAST,
-                f"{p.reason}; the track was predicted with {limit:g} deg",
-                documented_range=p.documented_range,
-                threshold=min(p.value, limit),
-            )
-        params.append(p)
+    params = [
+        _with_roll_limit(p, l1.roll_limit_deg) if p.name == "ROLL_LIMIT_DEG" else p
+        for p in fp.parameters
+    ]
     params += [
         Parameter("NAVL1_PERIOD", l1.period_s, Rule.EQUAL, why, documented_range=(1.0, 60.0)),
         Parameter("WP_RADIUS", l1.wp_radius_m, Rule.EQUAL, why, integer=True),
     ]
     return FlightParameters(fp.firmware, tuple(params), fp.warnings)
+
+
+def _with_roll_limit(p: Parameter, limit_deg: float) -> Parameter:
+    """The roll limit parameter ``p`` set to the limit the track was predicted
+    with, still required no lower than the planned turns' bank."""
+    limit = round(limit_deg, 1)
+    return Parameter(
+        p.name,
+        limit,
+        Rule.AT_LEAST,
+        f"{p.reason}; the track was predicted with {limit:g} deg",
+        documented_range=p.documented_range,
+        threshold=min(p.value, limit),
+    )
+
+
+PX4_NPFG_PERIOD_RANGE_S = (1.0, 100.0)  # NPFG_PERIOD @min / @max
+PX4_NPFG_SW_DST_MLT_RANGE = (0.1, 1.0)  # NPFG_SW_DST_MLT @min / @max
+
+
+def _with_px4_guidance(fp: FlightParameters, npfg) -> FlightParameters:
+    why = "the track was predicted with it (sarmission.tracking_px4)"
+    params = [
+        _with_roll_limit(p, npfg.roll_limit_deg) if p.name == "FW_R_LIM" else p
+        for p in fp.parameters
+    ]
+    params += [
+        Parameter(
+            "NPFG_PERIOD", npfg.period_s, Rule.EQUAL, why, documented_range=PX4_NPFG_PERIOD_RANGE_S
+        ),
+        Parameter(
+            "NPFG_SW_DST_MLT",
+            npfg.switch_distance_multiplier,
+            Rule.EQUAL,
+            why,
+            documented_range=PX4_NPFG_SW_DST_MLT_RANGE,
+        ),
+    ]
+    # the roll limit may now lie outside its documented range (below PX4's 35 degrees)
+    new = tuple(w for w in _range_warning_lines(params) if w not in fp.warnings)
+    return FlightParameters(fp.firmware, tuple(params), fp.warnings + new)
+
+
+def _range_warning_lines(params: Sequence[Parameter]) -> tuple[str, ...]:
+    return tuple(
+        f"{p.name} = {p.text()} is outside its documented range "
+        f"{p.documented_range[0]:g}..{p.documented_range[1]:g}: "
+        f"the firmware may not fly it ({p.reason})"
+        for p in params
+        if p.documented_range is not None
+        and not p.documented_range[0] <= p.value <= p.documented_range[1]
+    )
 
 
 def mission_parameters(
@@ -246,15 +296,7 @@ def mission_parameters(
         params = _px4(v_lo, v_hi, cruise, bank, fence)
     else:
         params = _ardupilot(v_lo, v_hi, cruise, bank, fence, has_land_start(missions))
-    warnings = tuple(
-        f"{p.name} = {p.text()} is outside its documented range "
-        f"{p.documented_range[0]:g}..{p.documented_range[1]:g}: "
-        f"the firmware may not fly it ({p.reason})"
-        for p in params
-        if p.documented_range is not None
-        and not p.documented_range[0] <= p.value <= p.documented_range[1]
-    )
-    return FlightParameters(firmware, tuple(params), warnings)
+    return FlightParameters(firmware, tuple(params), _range_warning_lines(params))
 
 
 def _ardupilot(v_lo, v_hi, cruise, bank, fence, land_start) -> list[Parameter]:
@@ -405,6 +447,14 @@ def _with_parm_roll(fp: FlightParameters, mission_file) -> FlightParameters:
     )
     params = list(fp.parameters)
     params.insert(3, roll)
+    if fp.firmware is Firmware.PX4:
+        why = f"the track was predicted with it ({parm.name})"
+        for name, rng in (
+            ("NPFG_PERIOD", PX4_NPFG_PERIOD_RANGE_S),
+            ("NPFG_SW_DST_MLT", PX4_NPFG_SW_DST_MLT_RANGE),
+        ):
+            if name in values:
+                params.append(Parameter(name, values[name], Rule.EQUAL, why, documented_range=rng))
     if fp.firmware is Firmware.ARDUPILOT:
         # the guidance the track was predicted with, when the plan set it
         why = f"the track was predicted with it ({parm.name})"

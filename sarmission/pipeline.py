@@ -27,6 +27,7 @@ from sarmission.path import build_path
 from sarmission.planners import get_planner, planner_names
 from sarmission.scenario import load_scenario, localize
 from sarmission.stages import NO_HOOKS, StageHooks
+from sarmission.tracking_px4 import NPFGSettings
 from sarmission.trackplan import TrackingPlan, choose_tracking, with_zone_room
 from sarmission.types import (
     Cell,
@@ -340,10 +341,19 @@ def _tracking_row(t: TrackingPlan | None) -> dict:
         "turn_radius_factor": t.turn_radius_factor,
         "heading_step_deg": t.heading_step_deg,
         "zone_room_m": t.zone_room_m,
-        "navl1_period_s": t.l1.period_s,
-        "wp_radius_m": t.l1.wp_radius_m,
+        **_guidance_row(t.l1),
         "roll_limit_deg": t.l1.roll_limit_deg,
     }
+
+
+def _guidance_row(guidance) -> dict:
+    """The guidance parameters by the autopilot's names: ArduPlane's L1 or PX4's NPFG."""
+    if isinstance(guidance, NPFGSettings):
+        return {
+            "npfg_period_s": guidance.period_s,
+            "npfg_sw_dst_mlt": guidance.switch_distance_multiplier,
+        }
+    return {"navl1_period_s": guidance.period_s, "wp_radius_m": guidance.wp_radius_m}
 
 
 def _hms(seconds: float) -> str:

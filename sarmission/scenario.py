@@ -79,7 +79,7 @@ field (``aircraft.sensor_radius_m``, ``zones[1].radius_km``; zones count from
     approach_slope_deg = 4             # glide slope of the final, <= max_glide_slope_deg
     fence_tolerance_m = 25             # clearance from every fence, plus
     fence_tolerance_fraction = 0.0005  #   this share of the distance from home
-    tracking = true                    # ArduPlane: choose arcs and guidance so the predicted
+    tracking = true                    # choose arcs and guidance so the predicted
     track_tolerance_m = 25             #   track keeps this close to the plan (default
                                        #   max(25 m, 0.1 r_s))
     zone_buffer_m = 30                 #   and this far beyond each zone's margin

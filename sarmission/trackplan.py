@@ -1,17 +1,19 @@
 """Missions planned so that the autopilot's track stays on them.
 
-The mission stage's use of :mod:`sarmission.tracking`: predict how ArduPlane
-flies a mission (:func:`predict_mission`), and pick the arc radius
+The mission stage's use of :mod:`sarmission.tracking` (ArduPlane) and
+:mod:`sarmission.tracking_px4` (PX4): predict how the autopilot flies a
+mission (:func:`predict_mission`), and pick the arc radius
 (``turn_radius_factor``), the heading step per arc waypoint and the guidance
-parameters (NAVL1_PERIOD, WP_RADIUS, ROLL_LIMIT_DEG up to what the airframe
-allows) so that the predicted track keeps within ``track_tolerance_m`` of the
-planned polyline and ``zone_buffer_m`` clear of every keep-out
+parameters (NAVL1_PERIOD, WP_RADIUS, ROLL_LIMIT_DEG; on PX4 NPFG_PERIOD,
+NPFG_SW_DST_MLT, FW_R_LIM; the roll limit up to what the airframe allows) so
+that the predicted track keeps within ``track_tolerance_m`` of the planned
+polyline and ``zone_buffer_m`` clear of every keep-out
 (:func:`choose_tracking`).
 
-It is on by default for ArduPilot missions (``mission.tracking``), with a
+It is on by default (``mission.tracking``), with a
 tolerance of max(25 m, 0.1 r_s) (:func:`default_track_tolerance_m`) and a
 buffer of 30 m. The cheapest answer comes first: the missions as the scenario
-sets them, flown with ArduPlane's default guidance, are predicted once, and
+sets them, flown with the autopilot's default guidance, are predicted once, and
 when that track already keeps both bounds (the paper-scale aircraft, whose
 turns are small beside their lanes) nothing is searched and the parameter
 file sets no guidance. Next the guidance candidates on those same missions
@@ -43,6 +45,8 @@ from sarmission.parameters import bank_deg
 from sarmission.scenario import outer_buffer
 from sarmission.trackcheck import TrackCheck, check_track, planned_xy
 from sarmission.tracking import L1Settings, PredictedTrack, predict_track
+from sarmission.tracking_px4 import PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, NPFGSettings
+from sarmission.tracking_px4 import predict_track as predict_track_px4
 from sarmission.types import Aircraft, Firmware, LocalScenario, Mission
 
 T = TypeVar("T")
@@ -57,6 +61,9 @@ HEADING_STEPS_DEG = (15.0, 20.0)
 # (NAVL1_PERIOD, WP_RADIUS), best first on SITL's plane: a short L1 distance
 # holds the arcs, and a waypoint accepted a little early rounds each corner.
 GUIDANCE_CANDIDATES = ((8.0, 30.0), (10.0, 30.0), (8.0, 10.0), (12.0, 30.0))
+# PX4: (NPFG_PERIOD, NPFG_SW_DST_MLT), from the model alone (tracking_px4: not
+# flown). NAV_ACC_RAD is not among them: a fixed-wing PX4 accepts at the switch distance.
+PX4_GUIDANCE_CANDIDATES = ((6.0, 0.32), (5.0, 0.32), (6.0, 0.5), (8.0, 0.32))
 # The zone buffer when the scenario sets none: the model's error in the turns
 # measured in SITL is under 10 m (docs/sitl.md); three times that.
 DEFAULT_ZONE_BUFFER_M = 30.0
@@ -68,7 +75,7 @@ ROOM_SPARE_M = 20.0
 class TrackingPlan:
     """The guidance a mission was planned for, and the track predicted with it."""
 
-    l1: L1Settings
+    l1: L1Settings | NPFGSettings  # the guidance: ArduPlane's L1 or PX4's NPFG
     turn_radius_factor: float
     heading_step_deg: float
     predicted: TrackCheck  # the predicted track against the planned polyline
@@ -119,9 +126,9 @@ def default_track_tolerance_m(aircraft: Aircraft) -> float:
 
 def track_tolerance_m(site: LocalScenario) -> float | None:
     """The tolerance the missions are planned to; None when tracking-aware
-    planning is off (``mission.tracking = false``, or not ArduPilot)."""
+    planning is off (``mission.tracking = false``)."""
     settings = site.scenario.mission
-    if not settings.tracking or settings.firmware is not Firmware.ARDUPILOT:
+    if not settings.tracking:
         return None
     if settings.track_tolerance_m is not None:
         return settings.track_tolerance_m
@@ -165,6 +172,13 @@ def predict_mission(
     """The predicted track of ``mission`` with guidance ``l1``, checked against
     the planned polyline, and its zone clearance (:func:`zone_clearance_m`)."""
     xy, speeds = mission_legs(site, mission)
+    if isinstance(l1, NPFGSettings):
+        track = predict_track_px4(xy, np.maximum(speeds, 1.0), l1)
+        return (
+            track,
+            check_track(site, xy, track.xy, track.settled),
+            zone_clearance_m(site, track.xy),
+        )
     step_m = max(1.0, l1.l1_m(float(speeds.min(initial=mission.cruise_speed_mps))) / 20.0)
     track = predict_track(xy, np.maximum(speeds, 1.0), l1, step_m=step_m)
     check = check_track(site, xy, track.xy, track.settled)
@@ -194,9 +208,10 @@ def scenario_tracking(
     fly_r = aircraft.min_turn_radius_m * settings.turn_radius_factor
     fastest = max(aircraft.search_speed_mps, aircraft.transit_speed_mps)
     roll = max(airframe_roll_limit_deg(aircraft), math.ceil(bank_deg(fastest, fly_r)))
-    l1 = L1Settings(
-        ARDUPLANE_NAVL1_PERIOD_S, wp_radius_m=ARDUPLANE_WP_RADIUS_M, roll_limit_deg=roll
-    )
+    if settings.firmware is Firmware.PX4:
+        l1 = _guidance(settings.firmware, PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, roll)
+    else:
+        l1 = _guidance(settings.firmware, ARDUPLANE_NAVL1_PERIOD_S, ARDUPLANE_WP_RADIUS_M, roll)
     check, clearance = _worst([predict_mission(site, m, l1)[1:] for m in missions])
     return TrackingPlan(
         l1,
@@ -208,6 +223,14 @@ def scenario_tracking(
         tolerance_m=tolerance_m,
         buffer_m=buffer_m,
     )
+
+
+def _guidance(firmware: Firmware, period_s: float, accept: float, roll_deg: float):
+    """ArduPlane's L1 (NAVL1_PERIOD, WP_RADIUS) or PX4's NPFG (NPFG_PERIOD,
+    NPFG_SW_DST_MLT) settings, at the roll limit ``roll_deg``."""
+    if firmware is Firmware.PX4:
+        return NPFGSettings(period_s, switch_distance_multiplier=accept, roll_limit_deg=roll_deg)
+    return L1Settings(period_s, wp_radius_m=accept, roll_limit_deg=roll_deg)
 
 
 def with_arcs(site: LocalScenario, factor: float, step_deg: float) -> LocalScenario:
@@ -303,8 +326,11 @@ def choose_tracking(
         if candidate is None:
             continue
         tuned, built_path, items = candidate
-        for k, (period, wp_radius) in enumerate(GUIDANCE_CANDIDATES):
-            l1 = L1Settings(period, wp_radius_m=wp_radius, roll_limit_deg=roll)
+        px4 = settings.firmware is Firmware.PX4
+        for k, (period, accept) in enumerate(
+            PX4_GUIDANCE_CANDIDATES if px4 else GUIDANCE_CANDIDATES
+        ):
+            l1 = _guidance(settings.firmware, period, accept, roll)
             # the clearance is measured from the zones themselves (site), not the grown ones
             check, clearance = _worst([predict_mission(site, m, l1)[1:] for m in items])
             xtrack = check.crosstrack_max_m

@@ -314,6 +314,8 @@ PX4_DEFAULT_PARAMS: dict[str, int | float] = {
     "FW_AIRSPD_TRIM": 15.0,
     "FW_R_LIM": 50.0,
     "GF_ACTION": 2,
+    "NPFG_PERIOD": 10.0,  # fw_path_navigation_params.c
+    "NPFG_SW_DST_MLT": 0.32,
 }
 DEFAULT_PARAMS = {Firmware.ARDUPILOT: ARDUPLANE_DEFAULT_PARAMS, Firmware.PX4: PX4_DEFAULT_PARAMS}
 

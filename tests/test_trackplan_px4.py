@@ -118,3 +118,32 @@ def test_tracking_off_predicts_with_px4_defaults_and_sets_no_guidance(tmp_path):
     assert r.parameters.get("NPFG_PERIOD") is None
     write_plan_result(tmp_path, plan)
     assert "NPFG_PERIOD" not in read_parm_values((tmp_path / "mission.parm").read_text())
+
+
+def test_upload_to_a_px4_vehicle_refuses_its_npfg_defaults_then_sets_them(px4_tight, capsys):
+    from cli.main import main
+    from sarmission.vehicle_params import vehicle_parameters
+    from tests.test_link import Vehicle
+
+    plan, out = px4_tight
+    r = plan.results[0]
+    path = out / r.method / "mission.plan"
+    vehicle = Vehicle("px4")
+    try:
+        args = ["upload", str(path), "--connect", vehicle.connect, "--timeout", "5"]
+        assert main(args) == 1
+        err = capsys.readouterr().err
+        names = [line.split()[0] for line in err.splitlines()[:-1]]
+        assert "NPFG_PERIOD" in names, err
+        # what --set-params does before the mission is sent
+        fp = mission_parameters(r.missions, None, Firmware.PX4, beside=path)
+        report = vehicle_parameters(vehicle.connect, fp, 5.0, set_params=True)
+        assert report.remaining == [], report.remaining
+        assert report.read_back["NPFG_PERIOD"] == pytest.approx(r.tracking.l1.period_s)
+        again = vehicle_parameters(vehicle.connect, r.parameters, 5.0)
+        assert again.problems == []
+        assert again.values["NPFG_SW_DST_MLT"] == pytest.approx(
+            r.tracking.l1.switch_distance_multiplier
+        )
+    finally:
+        vehicle.stop()

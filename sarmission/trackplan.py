@@ -61,9 +61,11 @@ HEADING_STEPS_DEG = (15.0, 20.0)
 # (NAVL1_PERIOD, WP_RADIUS), best first on SITL's plane: a short L1 distance
 # holds the arcs, and a waypoint accepted a little early rounds each corner.
 GUIDANCE_CANDIDATES = ((8.0, 30.0), (10.0, 30.0), (8.0, 10.0), (12.0, 30.0))
-# PX4: (NPFG_PERIOD, NPFG_SW_DST_MLT), from the model alone (tracking_px4: not
-# flown). NAV_ACC_RAD is not among them: a fixed-wing PX4 accepts at the switch distance.
-PX4_GUIDANCE_CANDIDATES = ((6.0, 0.32), (5.0, 0.32), (6.0, 0.5), (8.0, 0.32))
+# PX4: (NPFG_PERIOD, NPFG_SW_DST_MLT), best first by the model alone
+# (tracking_px4: not flown): a long period with an early switch flies coarse
+# arcs as a curve, a short one holds fine arcs. NAV_ACC_RAD is not among them:
+# a fixed-wing PX4 accepts its waypoints at the switch distance.
+PX4_GUIDANCE_CANDIDATES = ((15.0, 0.5), (10.0, 0.5), (8.0, 0.32), (6.0, 0.32))
 # The zone buffer when the scenario sets none: the model's error in the turns
 # measured in SITL is under 10 m (docs/sitl.md); three times that.
 DEFAULT_ZONE_BUFFER_M = 30.0

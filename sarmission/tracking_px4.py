@@ -82,10 +82,12 @@ NAV_EPSILON_POSITION_M = 0.001  # navigation.h: an acceptance radius below this 
 # full turns at the bank limit is given up and the next leg begins (PX4
 # would keep turning back to it, navigateWaypoints; the cross-track shows it).
 MISSED_TURNS = 2
-# The model's time step: PX4's position controller runs at 50 Hz
-# (FixedwingPositionControl: _local_pos_sub.set_interval_ms(20)), its roll
-# setpoint held in between.
-STEP_S = 0.02
+# The model's time step, the roll setpoint held over it. PX4's position
+# controller runs at 50 Hz (FixedwingPositionControl:
+# _local_pos_sub.set_interval_ms(20)); stepping at 20 Hz moves the cross-track
+# p95 and maximum of uav_sitl's missions by under 0.5 m against 100 Hz, at
+# two fifths of the cost of 50 Hz.
+STEP_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -161,7 +163,7 @@ def predict_track(
     one speed or one per leg. The aircraft starts at the first waypoint on
     ``start_heading_rad`` (default: along the first leg) and stops when it
     passes the last one. One track point per ``step_m`` of flight (default
-    :meth:`NPFGSettings.step_m` at the slowest speed: PX4's own update); ``skip_settled`` as in
+    :meth:`NPFGSettings.step_m` at the slowest speed); ``skip_settled`` as in
     :func:`sarmission.tracking.predict_track`."""
     wp = np.asarray(waypoints, float)
     n = len(wp)

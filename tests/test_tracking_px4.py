@@ -178,13 +178,14 @@ def test_laying_settled_stretches_along_the_leg_gives_the_same_track():
 
 
 def test_half_the_step_gives_the_same_track():
-    # the default step is PX4's 50 Hz update; a 90 degree turn between lanes
-    # 400 m apart, overshot by some 120 m at this roll limit, changes by under a metre
+    # the default step is 0.05 s of flight; a 90 degree turn between lanes
+    # 400 m apart, overshot by some 120 m at this roll limit, moves by a few
+    # metres (the lanes' missions of uav_sitl by under 0.5 m, docs/sitl.md)
     s = NPFGSettings(period_s=6.0, roll_limit_deg=25.0)
     wps = np.array([[0.0, 0.0], [2000.0, 0.0], [2000.0, 400.0], [0.0, 400.0], [0.0, 1200.0]])
     coarse = predict_track(wps, V, s, skip_settled=False)
     fine = predict_track(wps, V, s, step_m=s.step_m(V) / 2, skip_settled=False)
-    assert _apart_m(coarse.xy, fine.xy) < 2.0
+    assert _apart_m(coarse.xy, fine.xy) < 3.0
     xt_c, xt_f = crosstrack_m(wps, coarse.xy).max(), crosstrack_m(wps, fine.xy).max()
     assert xt_c > 100.0  # the overshoot is real: the turn needs more than 25 degrees
-    assert abs(xt_c - xt_f) < 1.5
+    assert abs(xt_c - xt_f) < 2.5

@@ -41,7 +41,7 @@ from shapely.geometry import LineString
 
 from sarmission.errors import PlanningError
 from sarmission.mission import has_position
-from sarmission.parameters import bank_deg
+from sarmission.parameters import PX4_ROLL_RANGE_DEG, bank_deg
 from sarmission.scenario import outer_buffer
 from sarmission.trackcheck import TrackCheck, check_track, planned_xy
 from sarmission.tracking import L1Settings, PredictedTrack, predict_track
@@ -117,6 +117,17 @@ def airframe_roll_limit_deg(aircraft: Aircraft) -> float:
         return aircraft.max_roll_deg
     fastest = max(aircraft.search_speed_mps, aircraft.transit_speed_mps)
     return math.ceil(bank_deg(fastest, aircraft.min_turn_radius_m) * 10.0 - 1e-9) / 10.0
+
+
+def guidance_roll_limit_deg(site: LocalScenario) -> float:
+    """The roll limit the guidance is planned with: the airframe's
+    (:func:`airframe_roll_limit_deg`); on PX4 no lower than FW_R_LIM's
+    documented 35 degrees unless the scenario sets ``max_roll_deg``."""
+    aircraft = site.scenario.aircraft
+    roll = airframe_roll_limit_deg(aircraft)
+    if site.scenario.mission.firmware is Firmware.PX4 and aircraft.max_roll_deg is None:
+        return max(roll, PX4_ROLL_RANGE_DEG[0])
+    return roll
 
 
 def default_track_tolerance_m(aircraft: Aircraft) -> float:
@@ -209,7 +220,7 @@ def scenario_tracking(
     settings = site.scenario.mission
     fly_r = aircraft.min_turn_radius_m * settings.turn_radius_factor
     fastest = max(aircraft.search_speed_mps, aircraft.transit_speed_mps)
-    roll = max(airframe_roll_limit_deg(aircraft), math.ceil(bank_deg(fastest, fly_r)))
+    roll = max(guidance_roll_limit_deg(site), math.ceil(bank_deg(fastest, fly_r)))
     if settings.firmware is Firmware.PX4:
         l1 = _guidance(settings.firmware, PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, roll)
     else:
@@ -286,7 +297,7 @@ def choose_tracking(
     own = scenario_tracking(site, missions, tolerance, buffer)
     if own.within_bounds:
         return own, site, path, missions
-    roll = airframe_roll_limit_deg(site.scenario.aircraft)
+    roll = guidance_roll_limit_deg(site)
     settings = site.scenario.mission
     best = None  # (xtrack, plan, site, path, missions) with the zones cleared
     closest = own.clearance_m

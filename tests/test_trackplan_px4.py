@@ -147,3 +147,18 @@ def test_upload_to_a_px4_vehicle_refuses_its_npfg_defaults_then_sets_them(px4_ti
         )
     finally:
         vehicle.stop()
+
+
+def test_without_max_roll_px4_guidance_keeps_fw_r_lim_documented_minimum():
+    import dataclasses
+
+    from sarmission.parameters import PX4_ROLL_RANGE_DEG
+    from sarmission.trackplan import airframe_roll_limit_deg, guidance_roll_limit_deg
+
+    site = _px4_site()
+    aircraft = dataclasses.replace(site.scenario.aircraft, max_roll_deg=None)
+    free = dataclasses.replace(site, scenario=dataclasses.replace(site.scenario, aircraft=aircraft))
+    assert airframe_roll_limit_deg(aircraft) < PX4_ROLL_RANGE_DEG[0]  # 12.6 deg: r_min at 22 m/s
+    assert guidance_roll_limit_deg(free) == PX4_ROLL_RANGE_DEG[0]
+    # a stated limit is the airframe's, below PX4's documented range or not
+    assert guidance_roll_limit_deg(site) == 14.8

@@ -219,7 +219,9 @@ def predict_track(
             rx, ry = x - ax, y - ay
             along = ux * rx + uy * ry
             xtrack = ux * ry - uy * rx  # left of the leg positive
-            if after_takeoff or (along < 0.0 and math.hypot(rx, ry) > switch):
+            # the final (NAV_LAND) is always the line: control_auto_landing_straight
+            behind = not last and along < 0.0 and math.hypot(rx, ry) > switch
+            if after_takeoff or behind:
                 # navigateWaypoint: the bearing is the direction to the point
                 tx, ty = (bx, by) if after_takeoff else (ax, ay)
                 bear_x, bear_y = _unit(tx - x, ty - y)

@@ -32,7 +32,9 @@ the items without one (DO_CHANGE_SPEED as QGC's SpeedSection writes it, and
 NAV_RETURN_TO_LAUNCH, which QGC gives MAV_FRAME_MISSION because it specifies
 no coordinate). DO_LAND_START carries the approach fix in
 MAV_FRAME_GLOBAL_RELATIVE_ALT, as LandingComplexItem writes it where the
-firmware takes its position (ArduPilot picks the nearest landing sequence by it). Yaw params are 0, as
+firmware takes its position (ArduPilot picks the nearest landing sequence by
+it); for PX4, which refuses it with a global frame, it is a MAV_FRAME_MISSION
+item without one. Yaw params are 0, as
 Mission Planner writes them: a fixed-wing autopilot ignores them, and a NaN
 (MAVLink's "no preference") is text that not every ground station parses.
 
@@ -62,6 +64,7 @@ from sarmission.types import (
     CircleZone,
     FenceCircle,
     FencePolygon,
+    Firmware,
     FlightPath,
     Landing,
     LatLon,
@@ -274,7 +277,8 @@ def fence_item_count(fence: Sequence[FencePolygon | FenceCircle]) -> int:
 
 
 def has_position(item: MissionItem) -> bool:
-    return item.command in POSITIONED_COMMANDS
+    """The item carries a position (PX4's DO_LAND_START, in MAV_FRAME_MISSION, does not)."""
+    return item.command in POSITIONED_COMMANDS and item.frame != DO_FRAME
 
 
 # --------------------------------------------------------------------------
@@ -371,16 +375,22 @@ def _items(site: LocalScenario, points: Sequence[PathPoint]) -> list[MissionItem
     # (frame relative, params 5-7 the final approach fix), and the final is
     # the glide from that fix to NAV_LAND (ArduPlane starts the landing stage
     # at the waypoint before NAV_LAND).
+    # PX4 takes DO_LAND_START in MAV_FRAME_MISSION only and refuses it with a
+    # global frame (MavlinkMissionManager::parse_mavlink_mission_item); it
+    # finds the landing by the item's place in the mission, not a position.
     fix = last_wp or items[0]
-    items.append(
-        MissionItem(
-            command=mavlink.MAV_CMD_DO_LAND_START,
-            frame=NAV_FRAME,
-            lat_deg=fix.lat_deg,
-            lon_deg=fix.lon_deg,
-            alt_m=fix.alt_m,
+    if settings.firmware is Firmware.PX4:
+        items.append(MissionItem(command=mavlink.MAV_CMD_DO_LAND_START, frame=DO_FRAME))
+    else:
+        items.append(
+            MissionItem(
+                command=mavlink.MAV_CMD_DO_LAND_START,
+                frame=NAV_FRAME,
+                lat_deg=fix.lat_deg,
+                lon_deg=fix.lon_deg,
+                alt_m=fix.alt_m,
+            )
         )
-    )
     items.append(
         MissionItem(
             command=mavlink.MAV_CMD_NAV_LAND,

@@ -6,6 +6,7 @@ not flown here (docs/sitl.md)."""
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -145,6 +146,13 @@ def test_upload_to_a_px4_vehicle_refuses_its_npfg_defaults_then_sets_them(px4_ti
         assert again.values["NPFG_SW_DST_MLT"] == pytest.approx(
             r.tracking.l1.switch_distance_multiplier
         )
+        # with the guidance set, the mission itself goes up and reads back the
+        # same: its DO_LAND_START is the MAV_FRAME_MISSION item PX4 takes
+        capsys.readouterr()
+        assert main(args) == 0, capsys.readouterr().err
+        items = json.loads(path.read_text())["mission"]["items"]
+        land_start = [i for i in items if i["command"] == 189]
+        assert [i["frame"] for i in land_start] == [2]
     finally:
         vehicle.stop()
 

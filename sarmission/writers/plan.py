@@ -34,7 +34,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from sarmission.mission import POSITIONED_COMMANDS
+from sarmission.mission import has_position
 from sarmission.types import FenceCircle, FencePolygon, Firmware, Mission, MissionItem
 from sarmission.writers.atomic import write_text_atomic
 from sarmission.writers.jsontext import Coord, dumps
@@ -89,7 +89,7 @@ def _param(x: float) -> float | None:
 
 
 def _item(item: MissionItem, seq: int) -> dict:
-    positioned = item.command in POSITIONED_COMMANDS
+    positioned = has_position(item)
     lat = Coord(item.lat_deg) if positioned else float(item.lat_deg)
     lon = Coord(item.lon_deg) if positioned else float(item.lon_deg)
     out: dict = {}

@@ -58,11 +58,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+import shapely.ops
 from shapely.geometry import LineString, Point
 
 from sarmission.dubins import Piece, Pose, shortest_dubins, wrap_pi
 from sarmission.errors import PlanningError, ScenarioError
 from sarmission.runway import build_runway
+from sarmission.scenario import outer_buffer
 from sarmission.stages import NO_HOOKS, StageHooks
 from sarmission.transit import Airspace, _Option
 from sarmission.types import Cell, CellRoute, FlightPath, Grid, LocalScenario, PathPoint, Phase
@@ -470,6 +472,147 @@ def _bent(
     return best
 
 
+PULL_STEPS = 8  # a lane end beside a zone is pulled back in steps of r_s / 8, up to r_s
+
+
+def _join_with_room(
+    air: Airspace,
+    roomy: Airspace | None,
+    stations: list[list[Pose]],
+    i: int,
+    radius_m: float,
+    reach_m: float,
+    far_m: float,
+    joins: list[list[Piece]],
+    pull_max_m: float,
+) -> list[Piece]:
+    """:func:`_join`, kept out of ``roomy`` (the keep-outs grown by the room
+    the autopilot's track needs beside a zone) where it can be: as the lanes
+    end, else with the search lanes' ends pulled back along them (the end of
+    lane i, the start of lane i + 1) by up to ``pull_max_m`` (r_s, so the end
+    cell's centre stays within the sensor's reach of the lane), the least
+    total pull first; else in ``air`` as the lanes end (the tracking stage
+    then finds the track too close and says so)."""
+    if roomy is None:
+        return _join(air, stations, i, radius_m, reach_m, far_m, joins)
+    a0, b0 = stations[i][-1], stations[i + 1][0]
+    last = len(stations) - 2  # the runway legs (first and last station lists) stay as they are
+    onward = None
+    if len(stations[i + 1]) == 1 and i + 2 < len(stations):
+        # a one-cell lane is also where the next join starts: it must leave from there
+        nxt = stations[i + 2]
+        if i + 2 > last:
+            onward = [(0.0, nxt[0])]
+        elif len(nxt) == 1:
+            onward = _moved_cell(air, roomy, nxt[0], pull_max_m)
+        else:
+            onward = _pulled_ends(nxt, False, pull_max_m)
+        onward = [q for _, q in onward if not roomy.contains(q.xy)]
+    if not roomy.contains(a0.xy) and not roomy.contains(b0.xy):
+        saved = (list(stations[i]), list(stations[i + 1]), list(joins[i - 1]) if i else None)
+        try:
+            pieces = _join(roomy, stations, i, radius_m, reach_m, far_m, joins)
+            if onward is None or _leaves(roomy, stations[i + 1][0], onward, radius_m):
+                return pieces
+        except PlanningError:
+            pass
+        stations[i][:], stations[i + 1][:] = saved[0], saved[1]
+        if saved[2] is not None:
+            joins[i - 1] = saved[2]
+    leads = _pulled_ends(stations[i], True, pull_max_m) if i >= 1 else [(0.0, a0)]
+    if i + 1 > last:
+        tails = [(0.0, b0)]
+    elif len(stations[i + 1]) == 1:
+        tails = _moved_cell(air, roomy, b0, pull_max_m)
+    else:
+        tails = _pulled_ends(stations[i + 1], False, pull_max_m)
+    combos = sorted(((da + db, pa, pb) for da, pa in leads for db, pb in tails), key=lambda c: c[0])
+    first = None  # the first clear join, should none leave the one-cell lane clear
+    for _, pa, pb in combos:
+        if roomy.contains(pa.xy) or roomy.contains(pb.xy):
+            continue
+        try:
+            pieces = roomy.transit(pa, pb, radius_m, last_resort=False)
+        except PlanningError:
+            continue
+        if onward is not None and not _leaves(roomy, pb, onward, radius_m):
+            first = first or (pa, pb, pieces)
+            continue
+        first = (pa, pb, pieces)
+        break
+    if first is None:
+        return _join(air, stations, i, radius_m, reach_m, far_m, joins)
+    stations[i][-1], stations[i + 1][0], pieces = first
+    return pieces
+
+
+def _leaves(air: Airspace, pose: Pose, ends: list[Pose], radius_m: float) -> bool:
+    """Some transit from ``pose`` to one of ``ends`` is clear of ``air``."""
+    for q in ends:
+        try:
+            air.transit(pose, q, radius_m, last_resort=False)
+        except PlanningError:
+            continue
+        return True
+    return False
+
+
+def _pulled_ends(lane: list[Pose], at_end: bool, pull_max_m: float) -> list[tuple[float, Pose]]:
+    """A straight lane's end (``at_end``) or start, and the same moved back
+    into the lane by pull_max_m / PULL_STEPS steps, never past the lane's
+    middle: (distance moved, pose)."""
+    p = lane[-1] if at_end else lane[0]
+    out = [(0.0, p)]
+    if len(lane) < 2:
+        return out
+    q = lane[-2] if at_end else lane[1]
+    if math.isnan(p.heading_rad) or q.heading_rad != p.heading_rad:
+        return out  # a lane a join has bent: not a straight to pull along
+    span_m = 0.5 * math.dist(p.xy, q.xy) * (1.0 + 1e-9)
+    for k in range(1, PULL_STEPS + 1):
+        d = pull_max_m * k / PULL_STEPS
+        if d > span_m:
+            break
+        out.append((d, Pose(*_moved(p.xy, q.xy, d), p.heading_rad)))
+    return out
+
+
+def _moved_cell(
+    air: Airspace, roomy: Airspace, pose: Pose, pull_max_m: float
+) -> list[tuple[float, Pose]]:
+    """A one-cell lane's station, and the same moved straight away from the
+    nearest keep-out by pull_max_m / PULL_STEPS steps (its cell's centre
+    stays within r_s of it), each at the lane's heading, along the grown
+    keep-out's edge or at a compass point: (distance moved, pose)."""
+    out = [(0.0, pose)]
+    if air.union is None or math.isnan(pose.heading_rad):
+        return out
+    near = shapely.ops.nearest_points(air.union.boundary, Point(pose.xy))[0]
+    dx, dy = pose.x_m - near.x, pose.y_m - near.y
+    norm = math.hypot(dx, dy)
+    if norm < 1e-6:
+        return out
+    for k in range(PULL_STEPS + 1):
+        d = pull_max_m * k / PULL_STEPS
+        xy = (pose.x_m + d * dx / norm, pose.y_m + d * dy / norm)
+        headings = [pose.heading_rad, *roomy.edge_headings(xy, pull_max_m)]
+        headings += [j * math.pi / 4 for j in range(8)]
+        out += [(d, Pose(*xy, h)) for h in headings]
+    return out
+
+
+def _roomy_lane_pieces(
+    air: Airspace, roomy: Airspace | None, lane: list[Pose], radius_m: float
+) -> list[Piece]:
+    """:func:`_lane_pieces`, its bent parts kept out of ``roomy`` where they can be."""
+    if roomy is not None:
+        try:
+            return _lane_pieces(roomy, lane, radius_m)
+        except PlanningError:
+            pass
+    return _lane_pieces(air, lane, radius_m)
+
+
 def _lane_pieces(air: Airspace, lane: list[Pose], radius_m: float) -> list[Piece]:
     """Straight between stations flown at the lane heading, Dubins where a join
     changed a station's heading (stations with a NaN heading are passed on the
@@ -568,12 +711,27 @@ def path_airspace(site: LocalScenario) -> Airspace:
     return by_margin[inner_m]
 
 
+def room_airspace(site: LocalScenario, room_m: float) -> Airspace:
+    """:func:`path_airspace` with every keep-out grown by ``room_m``: where the
+    turns keep out of when the autopilot's track needs room beside a zone
+    (sarmission.trackplan); built once per scenario object and room."""
+    fly_r, step = _settings(site)
+    inner_m = plan_radius_m(fly_r, step) - fly_r
+    by_margin = _AIRSPACES.setdefault(site, {})
+    key = (inner_m, room_m)
+    if key not in by_margin:
+        grown = [outer_buffer(z.keep_out, room_m) for z in site.zones]
+        by_margin[key] = Airspace(grown, inner_margin_m=inner_m)
+    return by_margin[key]
+
+
 def build_path(
     site: LocalScenario,
     grid: Grid,
     route: CellRoute,
     airspace: Airspace | None = None,
     hooks: StageHooks = NO_HOOKS,
+    zone_room_m: float = 0.0,
 ) -> FlightPath:
     """The flyable polyline for ``route``: airport -> cells in order -> airport.
 
@@ -583,6 +741,10 @@ def build_path(
     :func:`corner_fillet_radii`) and no segment enters a keep-out.
     ``airspace`` (default :func:`path_airspace`) holds the keep-outs and the
     transits found so far; ``hooks.loop`` is told of each join flown.
+    ``zone_room_m`` > 0: every turn and transit keeps that far outside the
+    keep-outs where it can, lane ends beside a zone pulled back along their
+    lanes to make room (:func:`_join_with_room`); the lanes themselves still
+    run through the cell centres.
     """
     fly_r, step = _settings(site)
     radius = plan_radius_m(fly_r, step)
@@ -595,6 +757,7 @@ def build_path(
     _check_cells(site, grid, cells)
     _check_turn_size(site, fly_r)
     air = airspace if airspace is not None else path_airspace(site)
+    roomy = room_airspace(site, zone_room_m) if zone_room_m > 0.0 and site.zones else None
     lanes = _choose_headings(grid, split_lanes(grid, air, cells), radius)
 
     airport = (float(site.airport_xy[0]), float(site.airport_xy[1]))
@@ -617,14 +780,17 @@ def build_path(
         min(0.85 * site.scenario.aircraft.sensor_radius_m, 2.0 * reach_m - (radius - fly_r) - 1.0),
     )
     tick = hooks.loop("joins", len(stations) - 1)
+    pull_max_m = site.scenario.aircraft.sensor_radius_m
     for i in range(len(stations) - 1):
-        joins.append(_join(air, stations, i, radius, reach_m, far_m, joins))
+        joins.append(
+            _join_with_room(air, roomy, stations, i, radius, reach_m, far_m, joins, pull_max_m)
+        )
         tick(1)
     out = _lane_pieces(air, stations[0], radius) + joins[0]
     home = joins[-1] + _lane_pieces(air, stations[-1], radius)
     search: list[Piece] = []
     for i in range(1, len(stations) - 1):
-        search.extend(_lane_pieces(air, stations[i], radius))
+        search.extend(_roomy_lane_pieces(air, roomy, stations[i], radius))
         if i < len(stations) - 2:
             search.extend(joins[i])
 

@@ -216,8 +216,7 @@ def _plan_method(
             s: LocalScenario, room_m: float, route=route, name=name
         ) -> tuple[FlightPath, list[Mission]]:
             with hooks.stage("path", name):
-                room_site = with_zone_room(s, room_m, [grid.center(c) for c in route.cells])
-                path = build_path(room_site, grid, route, hooks=hooks)
+                path = build_path(s, grid, route, hooks=hooks, zone_room_m=room_m)
             with hooks.stage("mission", name):
                 return path, build_missions(s, path)
     else:

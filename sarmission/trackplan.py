@@ -219,24 +219,18 @@ def with_arcs(site: LocalScenario, factor: float, step_deg: float) -> LocalScena
     return dataclasses.replace(site, scenario=scenario)
 
 
-def with_zone_room(
-    site: LocalScenario, room_m: float, keep_outside_xy: np.ndarray | None = None
-) -> LocalScenario:
-    """``site`` with every keep-out grown by ``room_m``: what the path stage
-    plans around when the turns beside a zone need room for the tracking
-    bound (the fences and the checks keep the zones as they are). A zone
-    grows at most to 0.9 of its distance from the nearest of
-    ``keep_outside_xy`` (the route's cell centres, which must stay outside)."""
+def with_zone_room(site: LocalScenario, room_m: float) -> LocalScenario:
+    """``site`` with every keep-out grown by ``room_m``: what a path planner
+    places its lanes around when the turns beside a zone need room for the
+    tracking bound (the fences and the checks keep the zones as they are; a
+    cell route keeps its cells and gets the room in the path stage,
+    ``build_path(zone_room_m=...)``)."""
     if room_m <= 0.0:
         return site
-    zones = []
-    for z in site.zones:
-        grow = room_m
-        if keep_outside_xy is not None and len(keep_outside_xy):
-            pts = shapely.points(np.asarray(keep_outside_xy, float))
-            grow = min(grow, 0.9 * float(shapely.distance(z.keep_out, pts).min()))
-        zones.append(dataclasses.replace(z, keep_out=outer_buffer(z.keep_out, grow)))
-    return dataclasses.replace(site, zones=tuple(zones))
+    zones = tuple(
+        dataclasses.replace(z, keep_out=outer_buffer(z.keep_out, room_m)) for z in site.zones
+    )
+    return dataclasses.replace(site, zones=zones)
 
 
 Build = Callable[[LocalScenario, float], tuple[T, Sequence[Mission]]]

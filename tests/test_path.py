@@ -298,3 +298,57 @@ def test_circle_across_a_lane(r_s, ratio, rad_cells, off_lane, off_mid, margin, 
     grid = make_grid(site)
     route = snake(grid, by_columns)
     check_path(site, grid, route, build_path(site, grid, route))
+
+
+def _lane_end_site(gap_m, dx_m, radius_m=150.0, margin_m=0.0):
+    """N-S lanes 300 m apart (r_s 150 m < r_min 220 m: bulb turns), the first
+    ending at (150, 1050) m; a circle ``gap_m`` beyond its margin from that
+    end's row, ``dx_m`` east of the lane."""
+    cy = 1050.0 + gap_m + radius_m + margin_m
+    zone = ("c", 150.0 + dx_m, cy, radius_m, margin_m)
+    return make_site(1500, 1200, 150, 220, zones=[zone], airport=(750.0, -600.0))
+
+
+def test_a_lane_end_beside_a_zone_is_pulled_back_to_give_its_turn_room():
+    site = _lane_end_site(20.0, 150.0)
+    grid = make_grid(site)
+    route = snake(grid, by_columns=True)
+    keep_out = site.zones[0].keep_out
+    plain = build_path(site, grid, route)
+    roomy = build_path(site, grid, route, zone_room_m=60.0)
+    check_path(site, grid, route, plain)
+    check_path(site, grid, route, roomy)
+    end = Point(grid.center((0, 3)))  # the first lane's end, 20 m from the zone's row
+    assert LineString(plain.xy()).distance(keep_out) < 60.0
+    assert LineString(roomy.xy()).distance(keep_out) >= 60.0
+    # the lane is shortened: it no longer reaches its end cell's centre, which
+    # stays within the sensor's reach of the search path
+    assert LineString(plain.xy()).distance(end) < 1e-6
+    assert 1.0 < search_polyline(roomy).distance(end) <= 150.0
+
+
+@settings(max_examples=10, deadline=None)
+@given(
+    st.floats(1.0, 80.0),
+    st.floats(-400.0, 400.0),
+    st.floats(20.0, 120.0),
+    st.floats(80.0, 300.0),
+    st.sampled_from([0.0, 30.0]),
+    st.booleans(),
+)
+def test_room_beside_a_zone_never_brings_the_path_closer(gap, dx, room, radius, margin, by_columns):
+    """With room asked for, every rule of the path still holds (no keep-out
+    entered, corners flyable, every cell within r_s) and the path keeps the
+    room from the zone, or at least the distance the plain path kept."""
+    site = _lane_end_site(gap, dx, radius, margin)
+    grid = make_grid(site)
+    route = snake(grid, by_columns=by_columns)
+    try:
+        plain = build_path(site, grid, route)
+    except PlanningError:
+        assume(False)
+    roomy = build_path(site, grid, route, zone_room_m=room)
+    check_path(site, grid, route, roomy)
+    keep_out = site.zones[0].keep_out
+    plain_m = LineString(plain.xy()).distance(keep_out)
+    assert LineString(roomy.xy()).distance(keep_out) >= min(room, plain_m) - 1e-6

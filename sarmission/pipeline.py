@@ -104,17 +104,6 @@ class PlanResult:
         for r in self.results:
             for w in r.parameters.warnings if r.parameters else ():
                 seen.setdefault(w, None)
-        for r in self.results:
-            t = r.tracking
-            if t is not None and t.zone_shortfall_m > 0:
-                seen.setdefault(
-                    f"method {r.method}: the predicted track comes within "
-                    f"{t.clearance_m:.0f} m of a zone's margin, under the "
-                    f"{t.buffer_m:g} m buffer (the plan itself passes that close); "
-                    "raise the zone's margin_m, or set mission.zone_buffer_m to "
-                    "make it an error",
-                    None,
-                )
         for name, reason in self.skipped:
             seen.setdefault(f"method {name} left out: {reason}", None)
         return list(seen)

@@ -18,7 +18,12 @@ file sets no guidance. Next the guidance candidates on those same missions
 (no path rebuilt). Only then the search: candidates in order of growing arc
 radius (the shortest flight first), then heading step and guidance setting,
 keeping the first that meets both bounds; when none does, the one with the
-smallest predicted cross-track that clears the zones. Building the missions
+smallest predicted cross-track that clears the zones by the buffer, and when
+none clears them, PlanningError naming ``mission.zone_buffer_m`` (the
+pipeline leaves that method out of a comparison). Where the plan itself
+passes a zone too close, the path is rebuilt with room beside the zones
+(``build(site, room_m)``: turns planned around grown keep-outs, lane ends
+pulled back for them). Building the missions
 for a radius is the caller's (the pipeline's): :func:`choose_tracking` takes
 a function from a scenario to its missions, so this module never calls the
 path stage itself.
@@ -76,7 +81,9 @@ class TrackingPlan:
     tuned: bool  # guidance chosen by choose_tracking (False: ArduPlane's defaults)
     tolerance_m: float | None = None  # the bound it was planned to (None: tracking off)
     buffer_m: float = 0.0  # the zone buffer it was planned to
-    zone_room_m: float = 0.0  # keep-outs grown by this for the path (with_zone_room)
+    zone_room_m: float = (
+        0.0  # the room beside the zones the path was built with (build_path, with_zone_room)
+    )
 
     @property
     def zone_shortfall_m(self) -> float:
@@ -258,8 +265,7 @@ def choose_tracking(
     roll = airframe_roll_limit_deg(site.scenario.aircraft)
     settings = site.scenario.mission
     best = None  # (xtrack, plan, site, path, missions) with the zones cleared
-    closest = own.clearance_m
-    nearest = (closest, own, site, path, missions)  # the most clearance, when none clears
+    closest = own.clearance_m  # the most clearance found, for the error when none clears
     if closest >= buffer:
         best = (own.predicted_xtrack_m, own, site, path, missions)
     room = 0.0
@@ -286,7 +292,7 @@ def choose_tracking(
                 and settings.zone_buffer_m is None
                 and (roomy is None or _plan_clearance_m(site, roomy[2]) < buffer)
             ):
-                return  # the plan itself passes too close (a lane ending beside a zone)
+                return  # the plan itself passes too close: no guidance keeps the buffer
         for factor in TURN_RADIUS_FACTORS:
             if factor < settings.turn_radius_factor:
                 continue
@@ -303,9 +309,7 @@ def choose_tracking(
             check, clearance = _worst([predict_mission(site, m, l1)[1:] for m in items])
             xtrack = check.crosstrack_max_m
             plan = TrackingPlan(l1, factor, step, check, clearance, True, tolerance, buffer, room)
-            if clearance > closest:
-                closest = clearance
-                nearest = (clearance, plan, tuned, built_path, items)
+            closest = max(closest, clearance)
             if clearance >= buffer:
                 if best is None or xtrack < best[0]:
                     best = (xtrack, plan, tuned, built_path, items)
@@ -313,15 +317,12 @@ def choose_tracking(
                     return plan, tuned, built_path, items
             if k == 0 and xtrack > 2.0 * tolerance:
                 break  # far off with the best guess: a wider radius, not other gains
-    if best is None and site.scenario.mission.zone_buffer_m is None:
-        # the default buffer is kept where it can be: here the plan itself
-        # passes too close (a lane ending beside a zone); the most clearance found
-        _, plan, tuned, built_path, items = nearest
-        return plan, tuned, built_path, items
     if best is None:
+        given = "" if settings.zone_buffer_m is not None else " (the default)"
         raise PlanningError(
-            f"no arc radius and guidance setting keeps the predicted track "
-            f"{buffer:g} m clear of the zones (closest {closest:.1f} m)",
+            f"mission.zone_buffer_m: no arc radius and guidance setting keeps the predicted "
+            f"track clear of the zones by {buffer:g} m{given} beyond their margins "
+            f"(closest {closest:.1f} m)",
             "raise the zones' margin_m, lower mission.zone_buffer_m, "
             "or set mission.tracking = false",
         )

@@ -23,12 +23,30 @@ def plan(request):
 
 
 def test_every_method_ran(plan):
-    """Every method either planned or was left out with its reason, and only
-    an IAMSAR pattern (fixed legs from the manual) may be left out."""
+    """Every method either planned or was left out with its reason; a cell
+    route or sweep only for the zone buffer its predicted track cannot keep
+    (an IAMSAR pattern's fixed legs from the manual may also not fit)."""
     ran = [r.method for r in plan.results]
     left_out = [name for name, _ in plan.skipped]
     assert sorted(ran + left_out) == sorted(planner_names())
-    assert all(name in PATTERNS for name in left_out), plan.skipped
+    for name, reason in plan.skipped:
+        assert reason, name
+        assert name in PATTERNS or "mission.zone_buffer_m" in reason, (name, reason)
+
+
+def test_every_predicted_track_keeps_the_zone_buffer(plan):
+    """No predicted track comes closer to a zone than its margin plus the
+    buffer (``mission.zone_buffer_m``, 30 m by default); a method that
+    cannot keep it is left out with the reason (test_every_method_ran)."""
+    for r in plan.results:
+        t = r.tracking
+        if t.tolerance_m is None:  # tracking off (mission.tracking = false, or PX4)
+            continue
+        assert t.clearance_m >= t.buffer_m, (r.method, t.clearance_m, t.buffer_m)
+        assert t.zone_shortfall_m == 0.0, r.method
+    for _, reason in plan.skipped:
+        if "mission.zone_buffer_m" in reason:
+            assert "clear of the zones" in reason and "\n" not in reason, reason
 
 
 def test_no_leg_enters_a_no_fly_zone_plus_margin(plan):

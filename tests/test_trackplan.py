@@ -8,9 +8,11 @@ import math
 from pathlib import Path
 
 import pytest
+from shapely.geometry import LineString, Point
 
 from sarmission.errors import PlanningError
 from sarmission.parameters import read_parm_values
+from sarmission.path import search_polyline
 from sarmission.pipeline import comparison_rows, plan_scenario, plan_site, write_plan_result
 from sarmission.scenario import localize, parse_scenario
 from sarmission.trackplan import airframe_roll_limit_deg, predict_mission, track_tolerance_m
@@ -100,10 +102,33 @@ def test_a_zone_beside_a_lane_end_gets_room_in_the_path_for_the_buffer():
     assert plan.results[0].missions[0].fence == untuned.missions[0].fence
 
 
+def test_a_lane_ending_beside_a_zone_is_shortened_so_its_turn_keeps_the_buffer():
+    # r_min 220 m > r_s 150 m; the zone (margin 0, its keep-out the fence's
+    # room) north-east of the northern lane's end cell at (1350, 1350) m, that
+    # cell's centre 15 m from the keep-out: the bulb turn there needs room
+    site = _site(_uav_text(1470, None).replace("[1350, 1470]", "[1500, 1470]"))
+    zone = site.zones[0]
+    plan = plan_site(site, ["lanes"])
+    r = plan.results[0]
+    t = r.tracking
+    centre = Point(1350.0, 1350.0)
+    assert (2, 3) in r.route.cells and plan.grid.center((2, 3)) == pytest.approx((1350, 1350))
+    assert zone.keep_out.distance(centre) < 20.0
+    assert t.zone_room_m > 0.0
+    assert t.clearance_m >= t.buffer_m == 30.0 and t.predicted_xtrack_m <= 25.0
+    # the plain polyline keeps margin + buffer too: the lane stops short of the
+    # end cell's centre, which stays within the sensor's reach of the search
+    assert LineString(r.path.xy()).distance(zone.shape) - zone.source.margin_m >= t.buffer_m
+    assert 1.0 < search_polyline(r.path).distance(centre) <= 150.0
+
+
 def test_a_buffer_no_track_can_keep_is_a_planning_error():
     site = _site(_uav_text(1650, 400))
-    with pytest.raises(PlanningError, match="clear of the zones"):
+    with pytest.raises(PlanningError, match="clear of the zones") as caught:
         plan_site(site, ["lanes"])
+    message = str(caught.value)
+    assert message.startswith("mission.zone_buffer_m: ") and "\n" not in message
+    assert "mission.tracking = false" in message
 
 
 def test_tracking_off_flies_the_arcs_as_set_and_only_predicts():

@@ -15,7 +15,10 @@ Construction
    zone-free transit of :meth:`sarmission.transit.Airspace.transit`. With lanes
    2 r_s apart and r_min > r_s the Dubins turn is the bulb (RLR / LRL); lanes are
    flown in the route's order (no skip-lane reordering: the route is the
-   planner's).
+   planner's). With ``zone_room_m`` (the room beside the zones the tracking
+   stage asks for, sarmission.trackplan) each join keeps out of the
+   keep-outs grown by it where it can, pulling the lanes' ends back along
+   them (a one-cell lane's point away from the zone) by up to r_s for it.
 3. Take-off and landing are lanes on the runway heading (:mod:`sarmission.runway`):
    airport -> climb fix, and approach fix -> airport. The climb fix -> first
    lane (TRANSIT_OUT) and last lane -> approach fix (TRANSIT_HOME) are transits.

@@ -261,6 +261,15 @@ INFEASIBLE = {
         scenario_text(rs="10", extra="[mission]\nmax_items = 40\n"),
         "40",
     ),
+    # the zone just ahead of the northern lane's end: no predicted track keeps
+    # the default 30 m buffer
+    "predicted track inside the zone buffer": (
+        (ROOT / "examples" / "uav_sitl.toml")
+        .read_text()
+        .replace("center_xy_m = [1350, 1760]", "center_xy_m = [1350, 1529]")
+        .replace("radius_m = 200", "radius_m = 150"),
+        "mission.zone_buffer_m: ",
+    ),
 }
 
 

@@ -122,6 +122,23 @@ def test_a_lane_ending_beside_a_zone_is_shortened_so_its_turn_keeps_the_buffer()
     assert 1.0 < search_polyline(r.path).distance(centre) <= 150.0
 
 
+def test_a_method_whose_track_cannot_keep_the_default_buffer_is_left_out_with_the_reason():
+    # the northern lane's end cell 1.4 m from the zone's keep-out, straight
+    # ahead of it: pulling the lane end back by up to r_s is not room enough
+    site = _site(_uav_text(1529, None))
+    plan = plan_site(site, ["paper-dp", "creeping-line"])
+    assert [r.method for r in plan.results] == ["creeping-line"]
+    assert plan.results[0].tracking.clearance_m >= 30.0
+    ((name, reason),) = plan.skipped
+    assert name == "paper-dp" and reason.startswith("mission.zone_buffer_m: ")
+    assert "30 m (the default)" in reason and "mission.tracking = false" in reason
+    assert f"method paper-dp left out: {reason}" in plan.warnings()
+    # mission.tracking = false is the opt-out: flown as set, only predicted
+    off = _site(_uav_text(1529, None).replace("[mission]\n", "[mission]\ntracking = false\n"))
+    t = plan_site(off, ["paper-dp"]).results[0].tracking
+    assert t.tolerance_m is None and not t.tuned and t.clearance_m < 30.0
+
+
 def test_a_buffer_no_track_can_keep_is_a_planning_error():
     site = _site(_uav_text(1650, 400))
     with pytest.raises(PlanningError, match="clear of the zones") as caught:

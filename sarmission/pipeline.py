@@ -105,17 +105,6 @@ class PlanResult:
         for r in self.results:
             for w in r.parameters.warnings if r.parameters else ():
                 seen.setdefault(w, None)
-        for r in self.results:
-            t = r.tracking
-            if t is not None and t.zone_shortfall_m > 0:
-                seen.setdefault(
-                    f"method {r.method}: the predicted track comes within "
-                    f"{t.clearance_m:.0f} m of a zone's margin, under the "
-                    f"{t.buffer_m:g} m buffer (the plan itself passes that close); "
-                    "raise the zone's margin_m, or set mission.zone_buffer_m to "
-                    "make it an error",
-                    None,
-                )
         for name, reason in self.skipped:
             seen.setdefault(f"method {name} left out: {reason}", None)
         return list(seen)
@@ -217,8 +206,7 @@ def _plan_method(
             s: LocalScenario, room_m: float, route=route, name=name
         ) -> tuple[FlightPath, list[Mission]]:
             with hooks.stage("path", name):
-                room_site = with_zone_room(s, room_m, [grid.center(c) for c in route.cells])
-                path = build_path(room_site, grid, route, hooks=hooks)
+                path = build_path(s, grid, route, hooks=hooks, zone_room_m=room_m)
             with hooks.stage("mission", name):
                 return path, build_missions(s, path)
     else:

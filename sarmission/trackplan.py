@@ -20,7 +20,12 @@ file sets no guidance. Next the guidance candidates on those same missions
 (no path rebuilt). Only then the search: candidates in order of growing arc
 radius (the shortest flight first), then heading step and guidance setting,
 keeping the first that meets both bounds; when none does, the one with the
-smallest predicted cross-track that clears the zones. Building the missions
+smallest predicted cross-track that clears the zones by the buffer, and when
+none clears them, PlanningError naming ``mission.zone_buffer_m`` (the
+pipeline leaves that method out of a comparison). Where the plan itself
+passes a zone too close, the path is rebuilt with room beside the zones
+(``build(site, room_m)``: turns planned around grown keep-outs, lane ends
+pulled back for them). Building the missions
 for a radius is the caller's (the pipeline's): :func:`choose_tracking` takes
 a function from a scenario to its missions, so this module never calls the
 path stage itself.
@@ -85,7 +90,9 @@ class TrackingPlan:
     tuned: bool  # guidance chosen by choose_tracking (False: ArduPlane's defaults)
     tolerance_m: float | None = None  # the bound it was planned to (None: tracking off)
     buffer_m: float = 0.0  # the zone buffer it was planned to
-    zone_room_m: float = 0.0  # keep-outs grown by this for the path (with_zone_room)
+    zone_room_m: float = (
+        0.0  # the room beside the zones the path was built with (build_path, with_zone_room)
+    )
 
     @property
     def zone_shortfall_m(self) -> float:
@@ -255,24 +262,18 @@ def with_arcs(site: LocalScenario, factor: float, step_deg: float) -> LocalScena
     return dataclasses.replace(site, scenario=scenario)
 
 
-def with_zone_room(
-    site: LocalScenario, room_m: float, keep_outside_xy: np.ndarray | None = None
-) -> LocalScenario:
-    """``site`` with every keep-out grown by ``room_m``: what the path stage
-    plans around when the turns beside a zone need room for the tracking
-    bound (the fences and the checks keep the zones as they are). A zone
-    grows at most to 0.9 of its distance from the nearest of
-    ``keep_outside_xy`` (the route's cell centres, which must stay outside)."""
+def with_zone_room(site: LocalScenario, room_m: float) -> LocalScenario:
+    """``site`` with every keep-out grown by ``room_m``: what a path planner
+    places its lanes around when the turns beside a zone need room for the
+    tracking bound (the fences and the checks keep the zones as they are; a
+    cell route keeps its cells and gets the room in the path stage,
+    ``build_path(zone_room_m=...)``)."""
     if room_m <= 0.0:
         return site
-    zones = []
-    for z in site.zones:
-        grow = room_m
-        if keep_outside_xy is not None and len(keep_outside_xy):
-            pts = shapely.points(np.asarray(keep_outside_xy, float))
-            grow = min(grow, 0.9 * float(shapely.distance(z.keep_out, pts).min()))
-        zones.append(dataclasses.replace(z, keep_out=outer_buffer(z.keep_out, grow)))
-    return dataclasses.replace(site, zones=tuple(zones))
+    zones = tuple(
+        dataclasses.replace(z, keep_out=outer_buffer(z.keep_out, room_m)) for z in site.zones
+    )
+    return dataclasses.replace(site, zones=zones)
 
 
 Build = Callable[[LocalScenario, float], tuple[T, Sequence[Mission]]]
@@ -300,8 +301,7 @@ def choose_tracking(
     roll = guidance_roll_limit_deg(site)
     settings = site.scenario.mission
     best = None  # (xtrack, plan, site, path, missions) with the zones cleared
-    closest = own.clearance_m
-    nearest = (closest, own, site, path, missions)  # the most clearance, when none clears
+    closest = own.clearance_m  # the most clearance found, for the error when none clears
     if closest >= buffer:
         best = (own.predicted_xtrack_m, own, site, path, missions)
     room = 0.0
@@ -328,7 +328,7 @@ def choose_tracking(
                 and settings.zone_buffer_m is None
                 and (roomy is None or _plan_clearance_m(site, roomy[2]) < buffer)
             ):
-                return  # the plan itself passes too close (a lane ending beside a zone)
+                return  # the plan itself passes too close: no guidance keeps the buffer
         for factor in TURN_RADIUS_FACTORS:
             if factor < settings.turn_radius_factor:
                 continue
@@ -348,9 +348,7 @@ def choose_tracking(
             check, clearance = _worst([predict_mission(site, m, l1)[1:] for m in items])
             xtrack = check.crosstrack_max_m
             plan = TrackingPlan(l1, factor, step, check, clearance, True, tolerance, buffer, room)
-            if clearance > closest:
-                closest = clearance
-                nearest = (clearance, plan, tuned, built_path, items)
+            closest = max(closest, clearance)
             if clearance >= buffer:
                 if best is None or xtrack < best[0]:
                     best = (xtrack, plan, tuned, built_path, items)
@@ -358,15 +356,12 @@ def choose_tracking(
                     return plan, tuned, built_path, items
             if k == 0 and xtrack > 2.0 * tolerance:
                 break  # far off with the best guess: a wider radius, not other gains
-    if best is None and site.scenario.mission.zone_buffer_m is None:
-        # the default buffer is kept where it can be: here the plan itself
-        # passes too close (a lane ending beside a zone); the most clearance found
-        _, plan, tuned, built_path, items = nearest
-        return plan, tuned, built_path, items
     if best is None:
+        given = "" if settings.zone_buffer_m is not None else " (the default)"
         raise PlanningError(
-            f"no arc radius and guidance setting keeps the predicted track "
-            f"{buffer:g} m clear of the zones (closest {closest:.1f} m)",
+            f"mission.zone_buffer_m: no arc radius and guidance setting keeps the predicted "
+            f"track clear of the zones by {buffer:g} m{given} beyond their margins "
+            f"(closest {closest:.1f} m)",
             "raise the zones' margin_m, lower mission.zone_buffer_m, "
             "or set mission.tracking = false",
         )

@@ -23,6 +23,7 @@ from __future__ import annotations
 import heapq
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
@@ -126,6 +127,55 @@ def _inner(graph: TransitGraph):
     return None if inner.is_empty else inner
 
 
+@dataclass(frozen=True, eq=False)
+class AirportLegs:
+    """Take-off and landing as the path stage flies them (``path.airport_legs``):
+    the airport along the runway to the climb fix, then a Dubins transit onto
+    the first lane; from the last lane a transit to the approach fix, then the
+    final along the runway to the airport (local metres, radians CCW from x).
+
+    The approach fix is given per lane end (``approach_xy[k]`` for a tour whose
+    last lane leaves at end node ``k + 1``): without a runway heading the path
+    stage takes the way home's heading from the last search point."""
+
+    climb_xy: tuple[float, float]
+    climb_heading_rad: float
+    climb_m: float  # airport to the climb fix
+    approach_xy: np.ndarray  # (2n, 2)
+    approach_heading_rad: np.ndarray  # (2n,)
+    approach_m: float  # approach fix to the airport
+
+
+def airport_leg_costs(
+    legs: AirportLegs, xy: np.ndarray, h_in: np.ndarray, radius_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(take-off to each end node entering its lane, each end node leaving its
+    lane to the landing), metres, before any detour round the zones."""
+    cx, cy = legs.climb_xy
+    out = legs.climb_m + dubins_lengths(
+        np.float64(cx),
+        np.float64(cy),
+        np.float64(legs.climb_heading_rad),
+        xy[:, 0],
+        xy[:, 1],
+        h_in,
+        radius_m,
+    )
+    home = (
+        dubins_lengths(
+            xy[:, 0],
+            xy[:, 1],
+            h_in + math.pi,
+            legs.approach_xy[:, 0],
+            legs.approach_xy[:, 1],
+            legs.approach_heading_rad,
+            radius_m,
+        )
+        + legs.approach_m
+    )
+    return out, home
+
+
 FLOYD_WARSHALL_MAX_CORNERS = 400  # beyond: one Dijkstra per point instead of k^3 work
 
 
@@ -199,8 +249,14 @@ def cost_matrix(
     graph: TransitGraph | None,
     region=None,
     r_s: float = 0.0,
+    legs: AirportLegs | None = None,
 ) -> np.ndarray:
-    """Symmetric costs (metres) between the airport (0) and the lane ends.
+    """Costs (metres) between the airport (0) and the lane ends.
+
+    Between lane ends the costs are symmetric. Without ``legs`` so are the
+    airport's (straight legs); with them ``c[0, k]`` is the take-off flown to
+    end node ``k`` and ``c[k, 0]`` the landing from it (:class:`AirportLegs`),
+    so row and column 0 differ.
 
     With ``region`` (the searchable water) a join between lanes also pays for
     the water it sweeps again: the sensor is on, so a join across swept water
@@ -223,7 +279,10 @@ def cost_matrix(
     pts = np.vstack([airport_xy, xy])
     straight = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
     c[1:, 1:] = np.minimum(conn, conn.T)
-    c[0, 1:] = c[1:, 0] = straight[0, 1:]
+    if legs is None:
+        c[0, 1:] = c[1:, 0] = straight[0, 1:]
+    else:
+        c[0, 1:], c[1:, 0] = airport_leg_costs(legs, xy, h_in, radius_m)
     if graph is not None and graph.obstacles:
         inner = _inner(graph)
         iu, ju = np.triu_indices(n + 1, k=1)
@@ -306,26 +365,42 @@ def _exact(c: np.ndarray, n: int) -> list[tuple[int, bool]]:
 
 
 def _lkh(c: np.ndarray, n: int, runs: int) -> list[tuple[int, bool]]:
+    """LKH-3 on a symmetric matrix: the airport is split into a take-off node
+    (0, row 0 of ``c``) and a landing node (2n + 1, column 0 of ``c``) joined
+    by a forced edge like a lane's, so the take-off and landing costs may differ."""
     import elkai
 
-    m = c.copy()
-    # every tour uses two airport edges: shifting them keeps the optimum and the resolution
-    m[0, 1:] -= m[0, 1:].min()
-    m[1:, 0] = m[0, 1:]
+    land = 2 * n + 1
+    m = np.zeros((land + 1, land + 1))
+    m[:land, :land] = c
+    m[land, :land] = m[:land, land] = c[:, 0]
+    m[0, 1:land] = m[1:land, 0] = c[0, 1:]
+    # every tour uses one take-off and one landing edge: shifting each row keeps
+    # the optimum and the resolution
+    m[0, 1:land] -= m[0, 1:land].min()
+    m[1:land, 0] = m[0, 1:land]
+    m[land, 1:land] -= m[land, 1:land].min()
+    m[1:land, land] = m[land, 1:land]
+    m[0, land] = m[land, 0] = 0.0
     top = float(m.max()) or 1.0
-    units = max(10.0, min(4000.0, 1.5e9 / (n + 2) ** 2))
+    units = max(10.0, min(4000.0, 1.5e9 / (n + 3) ** 2))
     q = np.rint(m / top * units).astype(np.int64)
-    big = int(units * (n + 2)) + 1
+    big = int(units * (n + 3)) + 1
     q = q + big
     np.fill_diagonal(q, 0)
+    q[0, land] = q[land, 0] = 0
     for i in range(n):
         q[1 + 2 * i, 2 + 2 * i] = q[2 + 2 * i, 1 + 2 * i] = 0
     tour = elkai.DistanceMatrix(q.tolist()).solve_tsp(runs=runs)
     tour = list(tour[:-1]) if tour[-1] == tour[0] else list(tour)
     k = tour.index(0)
     tour = tour[k:] + tour[:k]
+    if tour[1] == land:  # read it from take-off to landing
+        tour = [0, *tour[:0:-1]]
+    if tour[-1] != land:
+        raise ArithmeticError("LKH tour broke the runway")
     order = []
-    seq = tour[1:]
+    seq = tour[1:-1]
     for a, b in zip(seq[0::2], seq[1::2], strict=False):
         lane = (a - 1) // 2
         if (b - 1) // 2 != lane:  # a lane edge not kept (cannot happen with M): give up

@@ -204,3 +204,54 @@ def test_trimmed_ends_stay_trimmed_only_where_a_neighbour_joins_them():
     flown = loose_ends_restored(cut, full, [(0, False), (2, True), (1, False)], r_s)
     assert flown[0] == full[0] and flown[2].b == full[2].b
     assert flown[2].a == cut[2].a and flown[1].a == cut[1].a  # the west join 2-1 keeps them
+
+
+def _runway_site(heading_deg):
+    from dataclasses import replace
+
+    site = _uav_site(Polygon([(0, 0), (2000, 0), (2000, 1200), (0, 1200)]), [], (-800.0, -600.0))
+    return replace(site, scenario=replace(site.scenario, runway_heading_deg=heading_deg))
+
+
+@pytest.mark.parametrize("heading_deg", [None, 90.0, 250.0])
+def test_lane_order_prices_the_runway_legs_the_path_flies(heading_deg):
+    """Take-off (airport, climb fix, turn onto the lane) and landing (lane end,
+    approach fix, final) cost in the lane order what path.airport_legs flies."""
+    from sarmission.lane_order import end_poses
+    from sarmission.path import _settings, airport_legs, plan_radius_m
+    from sarmission.planners.sweep import airport_legs_for
+    from sarmission.transit import Airspace
+
+    site = _runway_site(heading_deg)
+    fly_r, step = _settings(site)
+    radius = plan_radius_m(fly_r, step)
+    air = Airspace([], inner_margin_m=radius - fly_r)
+    lanes = [Swath((300.0, y), (1700.0, y), 0, k) for k, y in enumerate((150.0, 450.0, 750.0))]
+    legs = airport_legs_for(site, air, lanes, fly_r, radius, step, lanes[1].b)
+    c = cost_matrix(lanes, site.airport_xy, radius, None, legs=legs)
+    xy, h_in = end_poses(lanes)
+    for k, (p, h) in enumerate(zip(xy, h_in, strict=True)):
+        end = Pose(float(p[0]), float(p[1]), float(h) + math.pi)
+        # a tour ending at lane 1's b end takes off on that end's runway
+        out, _ = airport_legs(
+            site, air, Pose(*p, float(h)), Pose(*lanes[1].b, 0.0), fly_r, radius, step
+        )
+        _, home = airport_legs(site, air, Pose(*p, float(h)), end, fly_r, radius, step)
+        assert c[0, 1 + k] == pytest.approx(sum(q.length_m for q in out), rel=1e-6)
+        assert c[1 + k, 0] == pytest.approx(sum(q.length_m for q in home), rel=1e-6)
+    if heading_deg is not None:  # a given runway: take-off and landing differ
+        assert np.abs(c[0, 1:] - c[1:, 0]).max() > radius
+
+
+def test_lkh_agrees_with_the_exact_order_when_take_off_and_landing_cost_differently():
+    rng = np.random.default_rng(3)
+    lanes = [Swath((0.0, y), (2000.0, y), 0, k) for k, y in enumerate(np.arange(7) * 300.0)]
+    c = cost_matrix(lanes, (-1000.0, -1000.0), 220.0, None)
+    c[0, 1:] = rng.uniform(0.0, 6000.0, 14)  # take-off
+    c[1:, 0] = rng.uniform(0.0, 6000.0, 14)  # landing
+    exact = _exact(c, len(lanes))
+    lkh = _lkh(c, len(lanes), runs=3)
+    assert tour_cost(c, lkh) == pytest.approx(tour_cost(c, exact), rel=1e-3)
+    # read from take-off to landing: the reversed tour costs differently
+    back = [(i, not r) for i, r in reversed(exact)]
+    assert tour_cost(c, back) != pytest.approx(tour_cost(c, exact), rel=1e-6)

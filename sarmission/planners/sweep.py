@@ -47,9 +47,17 @@ from sarmission.coverage import searchable_region
 from sarmission.dubins import Piece, Pose
 from sarmission.errors import PlanningError
 from sarmission.flown import lattice_spacing_m, score_lines, search_runs, weights
-from sarmission.lane_order import cost_matrix, order_lanes
+from sarmission.lane_order import (
+    AirportLegs,
+    airport_leg_costs,
+    cost_matrix,
+    end_poses,
+    order_lanes,
+    tour_cost,
+)
 from sarmission.lane_path import JoinError, fly_lanes
 from sarmission.path import _check_turn_size, _settings, plan_radius_m
+from sarmission.runway import build_runway
 from sarmission.swaths import (
     Swath,
     best_angle,
@@ -376,30 +384,116 @@ def loose_end_costs(
     return extra
 
 
+def airport_legs_for(
+    site: LocalScenario,
+    air: Airspace,
+    lanes: list[Swath],
+    fly_r: float,
+    radius: float,
+    step: float,
+    takeoff_from_xy: tuple[float, float],
+) -> AirportLegs:
+    """The runway legs the path stage flies (``path.airport_legs``) for a tour
+    of ``lanes``: the climb fix of the runway a tour ending at
+    ``takeoff_from_xy`` takes off on, and the approach fix for a tour ending at
+    each lane end (the way home's heading, unless the scenario gives one)."""
+    chord = radius * step
+    take = build_runway(site, takeoff_from_xy, fly_r, chord, air.segment_clear)
+    xy, _ = end_poses(lanes)
+    approach = np.tile(np.asarray(take.approach_fix_xy, dtype=float), (len(xy), 1))
+    heading = np.full(len(xy), take.heading_rad)
+    if site.scenario.runway_heading_deg is None:
+        for k, p in enumerate(xy):
+            try:
+                rwy = build_runway(
+                    site, (float(p[0]), float(p[1])), fly_r, chord, air.segment_clear
+                )
+            except PlanningError:  # no clear final from there: priced as the take-off's
+                continue
+            approach[k], heading[k] = rwy.approach_fix_xy, rwy.heading_rad
+    return AirportLegs(
+        take.climb_fix_xy, take.heading_rad, take.climb_m, approach, heading, take.approach_m
+    )
+
+
+RUNWAY_ROUNDS = 3  # orders solved while the take-off runway follows the tour's last end
+
+
 def _order_and_fly(site, air, lanes, radius, fly_r, step, graph, full=None):
     """Order the lanes and fly them; a join that cannot be flown is forbidden
     and the lanes ordered again, a lane whose end no turn reaches left out.
     With ``full`` (the lanes before their ends were trimmed) every trimmed end
     left loose by the order is flown to its full length again.
+    The airport legs are priced as flown: the take-off runway's climb fix and
+    the approach fix of the runway each last lane end lands on.
     Returns (path, lanes as flown, joins refused, lanes dropped)."""
     airport = (float(site.airport_xy[0]), float(site.airport_xy[1]))
     region = searchable_region(site)
     shapely.prepare(region)
     r_s = site.scenario.aircraft.sensor_radius_m
+    fixed_runway = site.scenario.runway_heading_deg is not None
+    base: dict[str, object] = {}
 
     def costs():
-        c = cost_matrix(lanes, airport, radius, graph, region, r_s)
+        xy, _ = end_poses(lanes)
+        # first guess of where the tour ends (the take-off runway depends on it)
+        near = xy[int(np.argmin(np.hypot(*(xy - np.asarray(airport)).T)))]
+        legs = airport_legs_for(site, air, lanes, fly_r, radius, step, (near[0], near[1]))
+        c = cost_matrix(lanes, airport, radius, graph, region, r_s, legs)
         if full is not None:
             c = c + loose_end_costs(lanes, full, r_s, airport)
             np.fill_diagonal(c, 0.0)
+        base["legs"] = legs
         return c
+
+    def take_off_from(c, end_xy):
+        """``c`` with the take-off of the runway a tour ending at ``end_xy`` takes."""
+        legs = base["legs"]
+        new = airport_legs_for(site, air, lanes[:0], fly_r, radius, step, end_xy)
+        if new.climb_heading_rad == legs.climb_heading_rad and new.climb_xy == legs.climb_xy:
+            return c
+        xy, h_in = end_poses(lanes)
+        moved = AirportLegs(
+            new.climb_xy,
+            new.climb_heading_rad,
+            new.climb_m,
+            legs.approach_xy,
+            legs.approach_heading_rad,
+            legs.approach_m,
+        )
+        out = c.copy()
+        out[0, 1:] += airport_leg_costs(moved, xy, h_in, radius)[0]
+        out[0, 1:] -= airport_leg_costs(legs, xy, h_in, radius)[0]
+        return out
+
+    def last_end(order):
+        i, rev = order[-1]
+        w = lanes[i]
+        return w.a if rev else w.b
+
+    def solve(c):
+        if fixed_runway:
+            return order_lanes(c, len(lanes))
+        best = None
+        guess = c
+        for _ in range(RUNWAY_ROUNDS):
+            order = order_lanes(guess, len(lanes))
+            end = last_end(order)
+            own = take_off_from(c, end)  # the take-off this order would fly
+            cost = tour_cost(own, order)
+            if best is None or cost < best[0]:
+                best = (cost, order)
+            if own is guess or np.array_equal(own[0], guess[0]):
+                break
+            guess = own
+        return best[1]
 
     c = costs()
     refused = 0
     fails: dict[int, int] = {}
     dropped = 0
     while True:
-        order = order_lanes(c, len(lanes))
+        order = solve(c)
         flying = lanes if full is None else loose_ends_restored(lanes, full, order, r_s)
         try:
             path, flown = fly_lanes(site, air, flying, order, radius, fly_r, step)

@@ -14,8 +14,9 @@
    (:func:`sarmission.swaths.mop_up`).
 3. Order and direction: a TSP over the airport and the lane ends with the
    Dubins-and-detour cost between them (:mod:`sarmission.lane_order`), so
-   skip-lane orders appear wherever lanes are closer than the turn diameter
-   and the airport legs are part of the tour.
+   skip-lane orders appear wherever lanes are closer than the turn diameter;
+   take-off and landing are part of the tour, priced as flown along the
+   runway (climb fix, approach fix: :func:`airport_legs_for`).
 4. Flown by :func:`sarmission.lane_path.fly_lanes`: every turn and transit
    clear of the keep-outs, every corner flyable at r_min.
 5. Lane ends away from the zones trimmed by each of ``END_TRIMS`` (of r_s;

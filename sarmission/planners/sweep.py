@@ -97,7 +97,8 @@ MANY_LANES = 60  # lanes beyond which only the plain set is flown, at MANY_LANES
 MANY_LANES_TRIMS = (0.5, -1.0)
 LANE_SETS = 6  # candidate lane sets (of sweep_lanes) ordered, flown and scored
 MAX_LEAVE_OUT_TRIALS = 8  # short lanes tried left out, shortest first
-IMPROVE_S = 20.0  # seconds after which no more candidates are tried (a safety valve)
+IMPROVE_S = 20.0  # CPU seconds after which no more candidates are tried (a safety valve;
+# CPU, not wall time, so a loaded machine does not change the plan)
 
 
 def _turn_room(air: Airspace, pose: Pose, radius_m: float) -> bool:
@@ -403,15 +404,29 @@ def airport_legs_for(
     xy, _ = end_poses(lanes)
     approach = np.tile(np.asarray(take.approach_fix_xy, dtype=float), (len(xy), 1))
     heading = np.full(len(xy), take.heading_rad)
-    if site.scenario.runway_heading_deg is None:
-        for k, p in enumerate(xy):
-            try:
-                rwy = build_runway(
-                    site, (float(p[0]), float(p[1])), fly_r, chord, air.segment_clear
-                )
-            except PlanningError:  # no clear final from there: priced as the take-off's
-                continue
-            approach[k], heading[k] = rwy.approach_fix_xy, rwy.heading_rad
+    if site.scenario.runway_heading_deg is None and len(xy):
+        # the way home's heading from each end (as build_runway takes it), in numpy
+        airport = np.asarray(take.airport_xy, dtype=float)
+        d = airport - xy
+        heading = np.where(np.hypot(*d.T) > 1e-6, np.arctan2(d[:, 1], d[:, 0]), 0.0)
+        u = np.stack([np.cos(heading), np.sin(heading)], axis=1)
+        approach = airport - take.approach_m * u
+        if air.union is not None:
+            climb = airport + take.climb_m * u
+            a = tuple(take.airport_xy)
+            for k, p in enumerate(xy):
+                if air.segment_clear(tuple(approach[k]), a) and air.segment_clear(
+                    a, tuple(climb[k])
+                ):
+                    continue
+                try:  # a zone across that final or climb-out: the heading build_runway turns to
+                    rwy = build_runway(
+                        site, (float(p[0]), float(p[1])), fly_r, chord, air.segment_clear
+                    )
+                except PlanningError:  # no clear final from there: priced as the take-off's
+                    approach[k], heading[k] = take.approach_fix_xy, take.heading_rad
+                    continue
+                approach[k], heading[k] = rwy.approach_fix_xy, rwy.heading_rad
     return AirportLegs(
         take.climb_fix_xy, take.heading_rad, take.climb_m, approach, heading, take.approach_m
     )
@@ -477,7 +492,8 @@ def _order_and_fly(site, air, lanes, radius, fly_r, step, graph, full=None):
             return order_lanes(c, len(lanes))
         best = None
         guess = c
-        for _ in range(RUNWAY_ROUNDS):
+        # beyond MANY_LANES the airport legs weigh little beside the lanes: one round
+        for _ in range(RUNWAY_ROUNDS if len(lanes) <= MANY_LANES else 1):
             order = order_lanes(guess, len(lanes))
             end = last_end(order)
             own = take_off_from(c, end)  # the take-off this order would fly
@@ -546,6 +562,7 @@ class SweepPlanner:
 
     def plan_path(self, site: LocalScenario, grid: Grid | None = None) -> PathPlan:
         started = time.perf_counter()
+        cpu_started = time.process_time()
         fly_r, step = _settings(site)
         _check_turn_size(site, fly_r)
         radius = plan_radius_m(fly_r, step)
@@ -609,7 +626,7 @@ class SweepPlanner:
             lane_sets = []
         # the lane sets compared at the first trims, then the best one at the rest
         for n_set, (label, lanes) in enumerate(lane_sets):
-            if n_set and time.perf_counter() - started > 0.5 * IMPROVE_S:
+            if n_set and time.process_time() - cpu_started > 0.5 * IMPROVE_S:
                 break
             for trim in END_TRIMS[:SET_TRIMS]:
                 run(lanes, trim, label)
@@ -631,7 +648,7 @@ class SweepPlanner:
             (w for w in best[3] if w.length_m < DROP_SHORTER_THAN * r_s), key=lambda w: w.length_m
         )
         for w in small[:MAX_LEAVE_OUT_TRIALS] if len(best[3]) <= MANY_LANES else []:
-            if time.perf_counter() - started > IMPROVE_S:
+            if time.process_time() - cpu_started > IMPROVE_S:
                 break
             base = [v for v in best[3] if v is not w]
             if not base:

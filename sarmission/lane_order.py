@@ -36,7 +36,10 @@ TWO_PI = 2.0 * math.pi
 
 
 def _mod2pi(a: np.ndarray) -> np.ndarray:
-    return np.mod(a, TWO_PI)
+    """``a`` wrapped to [0, 2 pi), as :func:`sarmission.dubins.mod2pi`: a tiny
+    negative angle, which np.mod rounds up to 2 pi, is 0 (no full circle)."""
+    r = np.mod(a, TWO_PI)
+    return np.where(r >= TWO_PI, 0.0, r)
 
 
 def dubins_lengths(

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, Polygon
 
@@ -26,6 +26,7 @@ poses = st.tuples(st.floats(-3000, 3000), st.floats(-3000, 3000), st.floats(-mat
 
 @settings(max_examples=60, deadline=None)
 @given(poses, poses, st.floats(50, 800))
+@example((0.0, 0.0, 1 / 3), (0.0, 0.0, 1 / 3), 50.0)  # the same pose: no turn, not a full circle
 def test_vectorised_dubins_lengths_match_the_scalar_shortest_path(p, q, r):
     got = dubins_lengths(*(np.array(v) for v in (*p, *q)), r)
     want = shortest_dubins(Pose(*p), Pose(*q), r).length_m

@@ -9,8 +9,10 @@ searchable cells; UAV scale r_min > r_s, aircraft scale r_min < r_s; with or
 without two zones). Each (case, method) runs in its own subprocess through
 :func:`sarmission.pipeline.plan_site` and :func:`write_plan_result` (into a
 temporary folder) with a :class:`sarmission.stages.StageLog`, which reports
-every stage's wall time (grid, planner, score, path, mission, coverage,
-writers), its CPU time (steadier than the wall clock on a shared machine)
+every stage's wall time (grid, planner, score, path, mission, tracking,
+coverage, writers; tracking is the prediction and choice of arcs and
+guidance, the path and missions it rebuilds counted as path and mission),
+its CPU time (steadier than the wall clock on a shared machine)
 and the process's peak resident set when the stage ended. A run
 still going after ``--cap-s`` is stopped: the stages it finished are kept,
 the rest marked "capped". Results go to ``bench/results/pipeline-<UTC>.json``;
@@ -36,7 +38,7 @@ from pathlib import Path
 from bench.cases import SCALES, Case
 
 RESULTS = Path(__file__).resolve().parent / "results"
-STAGES = ("grid", "planner", "score", "path", "mission", "coverage", "writers")
+STAGES = ("grid", "planner", "score", "path", "mission", "tracking", "coverage", "writers")
 
 _RUN = r"""
 import json, resource, sys, tempfile

@@ -248,7 +248,8 @@ def _shared_stage(
     ``build(site)`` gives the path (a path planner's PathPlan) and its
     missions; the tracking choice (sarmission.trackplan) may call it again
     with other arc settings."""
-    tracking, flown_site, built_path, built = choose_tracking(site, build)
+    with hooks.stage("tracking", name):  # the builds inside are timed as path / mission
+        tracking, flown_site, built_path, built = choose_tracking(site, build)
     path_plan = built_path if isinstance(built_path, PathPlan) else None
     path = built_path.path if path_plan is not None else built_path
     missions = tuple(built)

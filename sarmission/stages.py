@@ -1,11 +1,14 @@
 """Hooks around the pipeline's stages: timing, peak memory and progress bars.
 
 :func:`sarmission.pipeline.plan_site` runs each stage (grid, planner, path,
-mission, coverage, writers) inside ``hooks.stage(name, method)``; a stage with
+mission, tracking, coverage, writers) inside ``hooks.stage(name, method)``; a stage with
 a loop of known length (the path's joins) calls the ``tick`` the context gives
 it. The default :class:`StageHooks` does nothing, so the library is silent
 unless asked. :class:`StageLog` records each stage's wall time and the
-process's peak resident set when it ends (the bench); :class:`ProgressBars`
+process's peak resident set when it ends (the bench); a stage may run inside
+another (the tracking choice rebuilds the path and missions for each
+candidate), and then the outer one is charged only its own time, so the
+records add up to the whole; :class:`ProgressBars`
 draws a tqdm bar on stderr for every stage that runs longer than
 ``delay_s`` (the CLI, when stderr is a terminal and ``--json`` is not given).
 """
@@ -59,19 +62,29 @@ def peak_rss_mb() -> float:
 
 class StageLog(StageHooks):
     """Records every stage's wall time and the peak resident set when it ends;
-    ``on_record`` (if given) gets each record as its stage ends."""
+    ``on_record`` (if given) gets each record as its stage ends. A stage
+    opened inside another is recorded on its own and its time left out of
+    the outer stage's (each record is that stage's exclusive time)."""
 
     def __init__(self, on_record: Callable[[StageRecord], None] | None = None) -> None:
         self.records: list[StageRecord] = []
         self.on_record = on_record
+        self._inner: list[list[float]] = []  # per open stage: [wall, cpu] of the stages inside
 
     @contextmanager
     def stage(self, name: str, method: str = "", total: int | None = None) -> Iterator[Tick]:
         t0, c0 = time.perf_counter(), time.process_time()
-        yield _no_tick
-        record = StageRecord(
-            name, method, time.perf_counter() - t0, time.process_time() - c0, peak_rss_mb()
-        )
+        inner = [0.0, 0.0]
+        self._inner.append(inner)
+        try:
+            yield _no_tick
+        finally:
+            self._inner.pop()
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        if self._inner:  # the enclosing stage is not charged this one
+            self._inner[-1][0] += wall
+            self._inner[-1][1] += cpu
+        record = StageRecord(name, method, wall - inner[0], cpu - inner[1], peak_rss_mb())
         self.records.append(record)
         if self.on_record is not None:
             self.on_record(record)
@@ -117,13 +130,14 @@ class ProgressBars(StageHooks):
 
         thread = threading.Thread(target=keep_alive, daemon=True)
         thread.start()
+        outer = self._current  # a stage inside another gives the loop back when it ends
         self._current = (desc, bar, tick, lock)
         try:
             yield tick
         finally:
             stop.set()
             thread.join()
-            self._current = None
+            self._current = outer
             bar.close()
 
     def loop(self, name: str, total: int) -> Tick:

@@ -31,6 +31,19 @@ def test_stage_log_times_each_stage_and_reports_it_as_it_ends():
     assert log.records[0].peak_rss_mb > 0
 
 
+def test_a_stage_inside_another_is_not_counted_twice():
+    log = StageLog()
+    with log.stage("tracking", "lanes"):
+        time.sleep(0.05)
+        with log.stage("path", "lanes"):
+            time.sleep(0.2)
+    path, tracking = log.records
+    assert (path.stage, tracking.stage) == ("path", "tracking")
+    assert path.time_s >= 0.2
+    assert 0.05 <= tracking.time_s < 0.2  # its own time, the path's left out
+    assert tracking.cpu_s < path.time_s
+
+
 def test_a_bar_shows_only_for_a_stage_longer_than_the_delay():
     out = io.StringIO()
     bars = ProgressBars(delay_s=0.3, file=out)

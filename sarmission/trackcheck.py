@@ -79,8 +79,16 @@ def track_xy(site: LocalScenario, lat_deg: Sequence[float], lon_deg: Sequence[fl
 
 def crosstrack_m(planned: np.ndarray, track: np.ndarray) -> np.ndarray:
     """Distance of every track point from the planned polyline, metres."""
-    line = LineString(np.asarray(planned, float))
-    return shapely.distance(line, shapely.points(np.asarray(track, float)))
+    planned = np.asarray(planned, float)
+    track = np.asarray(track, float)
+    if len(planned) < 3 or len(track) == 0:
+        return shapely.distance(LineString(planned), shapely.points(track))
+    # the nearest of the polyline's segments, found through a tree: GEOS would
+    # measure every point against every segment (a long track on a long plan)
+    segments = shapely.linestrings(np.stack([planned[:-1], planned[1:]], axis=1))
+    tree = shapely.STRtree(segments)
+    _, distance = tree.query_nearest(shapely.points(track), return_distance=True, all_matches=False)
+    return distance
 
 
 def polyline_length_m(xy: np.ndarray) -> float:

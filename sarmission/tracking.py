@@ -120,7 +120,14 @@ def predict_track(
     rate_lim = math.radians(settings.roll_rate_dps)
     lag = settings.roll_tau_s
     eff_g = settings.turn_efficiency * G_MPS2
-    xs, ys, banks = [x], [y], [0.0]
+    # The loop runs once per step of a long mission: math's functions bound
+    # to locals, the clamps as comparisons, and the velocity of the position
+    # update kept for the next step (the same arithmetic, in the same order).
+    sin, cos, tan, atan, atan2 = math.sin, math.cos, math.tan, math.atan, math.atan2
+    asin, hypot = math.asin, math.hypot
+    pi, two_pi, half_pi = math.pi, 2 * math.pi, math.pi / 2
+    xs, ys, rolls = [x], [y], [0.0]  # rolls: |bank| in radians, degrees at the end
+    append_x, append_y, append_roll = xs.append, ys.append, rolls.append
     laid = []  # (first index, count) of each settled stretch
     reached = []
     steps = 0
@@ -136,7 +143,7 @@ def predict_track(
         ax, ay = float(wp[leg, 0]), float(wp[leg, 1])
         bx, by = float(wp[leg + 1, 0]), float(wp[leg + 1, 1])
         ux, uy = (bx - ax) / ab_len, (by - ay) / ab_len
-        bearing = math.atan2(by - ay, bx - ax)
+        bearing = atan2(by - ay, bx - ax)
         l1 = max(settings.l1_m(v), 1e-3)
         # Acceptance distance for B: AP_L1_Control::turn_distance.
         if leg + 2 < n:
@@ -150,27 +157,28 @@ def predict_track(
         rate_step = rate_lim * dt
         # where a settled aircraft may be laid to: short of B's acceptance
         settle_to = ab_len - (0.0 if last else accept) - 3.0 * step_m
+        behind_a = v * 3.0
+        vx, vy = v * cos(psi), v * sin(psi)
         while steps < max_steps:
-            vx, vy = v * math.cos(psi), v * math.sin(psi)
             # Cross track (left of track positive) and along track, from A.
             rx, ry = x - ax, y - ay
             xtrack = ux * ry - uy * rx
             along = ux * rx + uy * ry
-            wp_a = math.hypot(rx, ry)
-            if wp_a > l1 and along / max(wp_a, 1.0) < -0.7071:
+            wp_a = hypot(rx, ry)
+            if wp_a > l1 and along / (wp_a if wp_a > 1.0 else 1.0) < -0.7071:
                 tx, ty = -rx / wp_a, -ry / wp_a
-                nu = math.atan2(vy * tx - vx * ty, vx * tx + vy * ty)
-            elif along > ab_len + v * 3.0:
+                nu = atan2(vy * tx - vx * ty, vx * tx + vy * ty)
+            elif along > ab_len + behind_a:
                 bxr, byr = x - bx, y - by
-                dist = math.hypot(bxr, byr)
+                dist = hypot(bxr, byr)
                 tx, ty = -bxr / dist, -byr / dist
-                nu = math.atan2(vy * tx - vx * ty, vx * tx + vy * ty)
+                nu = atan2(vy * tx - vx * ty, vx * tx + vy * ty)
             else:
                 if (
                     skip_settled
                     and abs(xtrack) < SETTLED_XTRACK_M
                     and abs(phi) < SETTLED_ANGLE_RAD
-                    and abs(_wrap(psi - bearing)) < SETTLED_ANGLE_RAD
+                    and abs((psi - bearing + pi) % two_pi - pi) < SETTLED_ANGLE_RAD
                 ):
                     k = min(int((settle_to - along) // step_m), max_steps - steps)
                     if k >= _SETTLED_MIN_STEPS:
@@ -178,35 +186,40 @@ def predict_track(
                         s = along + step_m * np.arange(1, k + 1)
                         xs.extend((ax + s * ux - xtrack * uy).tolist())
                         ys.extend((ay + s * uy + xtrack * ux).tolist())
-                        banks.extend([math.degrees(abs(phi))] * k)
+                        rolls.extend([abs(phi)] * k)
                         x, y = xs[-1], ys[-1]
                         steps += k
                         continue
-                nu2 = math.atan2(vy * ux - vx * uy, vx * ux + vy * uy)
-                s1 = max(-0.7071, min(0.7071, xtrack / l1))
-                nu = math.asin(s1) + nu2
+                nu2 = atan2(vy * ux - vx * uy, vx * ux + vy * uy)
+                s1 = xtrack / l1
+                s1 = -0.7071 if s1 < -0.7071 else (0.7071 if s1 > 0.7071 else s1)
+                nu = asin(s1) + nu2
             # The cross products above are ArduPilot's (north, east) ones written
             # in (east, north): positive Nu banks right, i.e. clockwise here.
-            nu = max(-math.pi / 2, min(math.pi / 2, nu))
-            lat_acc = lat_gain * math.sin(nu)
-            demand = -math.atan(lat_acc / G_MPS2)  # counter-clockwise positive bank
-            demand = max(-roll_lim, min(roll_lim, demand))
+            nu = -half_pi if nu < -half_pi else (half_pi if nu > half_pi else nu)
+            lat_acc = lat_gain * sin(nu)
+            demand = -atan(lat_acc / G_MPS2)  # counter-clockwise positive bank
+            demand = (
+                -roll_lim if demand < -roll_lim else (roll_lim if demand > roll_lim else demand)
+            )
             dphi = (demand - phi) * lag_k
-            dphi = max(-rate_step, min(rate_step, dphi))
+            dphi = -rate_step if dphi < -rate_step else (rate_step if dphi > rate_step else dphi)
             phi += dphi
-            psi = _wrap(psi + eff_g * math.tan(phi) / v * dt)
-            x += v * math.cos(psi) * dt
-            y += v * math.sin(psi) * dt
-            xs.append(x)
-            ys.append(y)
-            banks.append(math.degrees(abs(phi)))
+            psi = (psi + eff_g * tan(phi) / v * dt + pi) % two_pi - pi
+            vx, vy = v * cos(psi), v * sin(psi)
+            x += vx * dt
+            y += vy * dt
+            append_x(x)
+            append_y(y)
+            append_roll(abs(phi))
             steps += 1
-            to_b = math.hypot(x - bx, y - by)
+            to_b = hypot(x - bx, y - by)
             past = ux * (x - bx) + uy * (y - by) >= 0.0
             if (not last and to_b <= accept) or past:
                 reached.append(len(xs) - 1)
                 break
+    banks = np.degrees(np.asarray(rolls))
     settled = np.zeros(len(xs), bool)
     for first, k in laid:
         settled[first : first + k] = True
-    return PredictedTrack(np.column_stack([xs, ys]), np.asarray(banks), tuple(reached), settled)
+    return PredictedTrack(np.column_stack([xs, ys]), banks, tuple(reached), settled)

@@ -102,6 +102,7 @@ class TransitGraph:
         if self._blocker is not None:
             shapely.prepare(self._blocker)
         self._obstacle_array = np.array(self.obstacles, dtype=object)
+        shapely.prepare(self._obstacle_array)  # the visibility tests ask of them many times
         self._tree = shapely.STRtree(self._obstacle_array)
         self.nodes: list[XY] = []
         before: list[XY] = []
@@ -163,10 +164,16 @@ class TransitGraph:
         segs = shapely.linestrings(np.stack([a, b], axis=1))
         # each segment against the zones it meets; touching a zone's boundary
         # is fine, entering its interior is not
-        seg_i, obs_i = self._tree.query(segs, predicate="intersects")
-        enters = ~shapely.touches(segs[seg_i], self._obstacle_array[obs_i])
+        # (the prepared zones asked first: the tree's predicate would test each
+        # segment against a zone's every edge)
+        seg_i, obs_i = self._tree.query(segs)
+        if len(seg_i):
+            obs, cand = self._obstacle_array[obs_i], segs[seg_i]
+            hit = shapely.intersects(obs, cand)
+            seg_i, obs, cand = seg_i[hit], obs[hit], cand[hit]
+            seg_i = seg_i[~shapely.touches(obs, cand)]
         visible = np.ones(len(a), dtype=bool)
-        visible[seg_i[enters]] = False
+        visible[seg_i] = False
         return visible
 
     def _node_visibility(self, p: XY, towards: bool) -> np.ndarray:

@@ -228,6 +228,7 @@ class TransitGraph:
         from_a = self._node_visibility((float(a[0]), float(a[1])), towards=False)
         to_b = self._node_visibility((float(b[0]), float(b[1])), towards=True)
         start, goal = n, n + 1
+        adj = self._adj  # found once here, not per node popped
         dist = {start: 0.0}
         prev: dict[int, int] = {}
         heap = [(0.0, start)]
@@ -242,9 +243,9 @@ class TransitGraph:
             if u == start:
                 edges = [(int(k), math.dist(a, self.nodes[k])) for k in np.nonzero(from_a)[0]]
             else:
-                edges = list(self._adj[u])
+                edges = adj[u]
                 if to_b[u]:
-                    edges.append((goal, math.dist(self.nodes[u], b)))
+                    edges = [*edges, (goal, math.dist(self.nodes[u], b))]
             for v, w in edges:
                 nd = d + w
                 if nd < dist.get(v, math.inf):

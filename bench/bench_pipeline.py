@@ -3,6 +3,7 @@
     python -m bench.bench_pipeline [--sizes 300 2500 10000 250000]
         [--scales uav aircraft] [--zones yes no] [--methods lanes paper-dp]
         [--cap-s 300] [--mem-gb 8] [--no-save]
+    python -m bench.bench_pipeline --show bench/results/pipeline-<UTC>.json
 
 Cases are the synthetic squares of :mod:`bench.cases` (about ``size``
 searchable cells; UAV scale r_min > r_s, aircraft scale r_min < r_s; with or
@@ -15,9 +16,10 @@ guidance, the path and missions it rebuilds counted as path and mission),
 its CPU time (steadier than the wall clock on a shared machine)
 and the process's peak resident set when the stage ended. A run
 still going after ``--cap-s`` is stopped: the stages it finished are kept,
-the rest marked "capped". Results go to ``bench/results/pipeline-<UTC>.json``;
-the table shows the ratio of each run's CPU time to the newest earlier
-results file's (< 1: faster now) and, per method and stage, the growth
+the rest marked "capped". Results go to ``bench/results/pipeline-<UTC>.json``
+(``--show`` prints a saved one, with each stage's peak memory); the table
+shows each stage's CPU seconds and the ratio of each run's CPU time to the
+newest earlier results file's (< 1: faster now) and, per method and stage, the growth
 exponent of CPU time in the number of cells between consecutive sizes (n log
 n from 2,500 to 250,000 cells is an exponent of about 1.1).
 """
@@ -184,15 +186,17 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--cap-s", type=float, default=300.0, help="wall time cap per run (s)")
     ap.add_argument("--mem-gb", type=float, default=8.0, help="address-space cap (GiB, 0: none)")
     ap.add_argument("--no-save", action="store_true", help="do not write bench/results/")
+    ap.add_argument("--show", type=Path, help="print a saved results file's tables and stop")
     args = ap.parse_args(argv)
+    if args.show:
+        show(args.show)
+        return json.loads(args.show.read_text())
     methods = args.methods or planner_names()
     stamp = dt.datetime.now(dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     prev = previous_results(stamp)
     prev_runs = {_key(r["case"], r["method"]): r for r in (prev or {}).get("runs", [])}
     runs = []
-    head = f"{'case':22s} {'method':12s} {'cells':>7s} {'status':>6s} {'total s':>8s} {'cpu s':>8s}"
-    head += "".join(f" {s[:8]:>8s}" for s in STAGES) + f" {'peak MB':>8s} {'vs prev':>7s}"
-    print(head)
+    print(_head())
     with tempfile.TemporaryDirectory() as folder:
         for size in args.sizes:
             for scale in args.scales:
@@ -230,13 +234,40 @@ def main(argv: list[str] | None = None) -> dict:
     return result
 
 
+def show(path: Path) -> None:
+    """Print a saved results file: each run's CPU seconds per stage against the
+    results file before it, then the peak resident set (MB) as each stage ended."""
+    saved = json.loads(path.read_text())
+    prev = previous_results(saved["when_utc"])
+    prev_runs = {_key(r["case"], r["method"]): r for r in (prev or {}).get("runs", [])}
+    if prev:
+        print(f"vs prev: CPU s of this run / of pipeline-{prev['when_utc']}.json")
+    print(_head())
+    for r in saved["runs"]:
+        print(_row(r, prev_runs.get(_key(r["case"], r["method"]))))
+    print("\npeak resident set (MB) when each stage ended")
+    print(f"{'case':22s} {'method':12s}" + "".join(f" {s[:8]:>8s}" for s in STAGES))
+    for r in saved["runs"]:
+        mb = [r["stages"].get(stage, {}).get("peak_rss_mb") for stage in STAGES]
+        print(
+            f"{r['case']:22s} {r['method']:12s}"
+            + "".join(f" {'-' if m is None else format(m, '8.0f'):>8s}" for m in mb)
+        )
+
+
+def _head() -> str:
+    head = f"{'case':22s} {'method':12s} {'cells':>7s} {'status':>6s} {'total s':>8s} {'cpu s':>8s}"
+    return head + "".join(f" {s[:8]:>8s}" for s in STAGES) + f" {'peak MB':>8s} {'vs prev':>7s}"
+
+
 def _row(r: dict, prev: dict | None) -> str:
+    """One run: wall and CPU seconds in all, then each stage's CPU seconds."""
     total = sum(s["time_s"] for s in r["stages"].values())
     out = f"{r['case']:22s} {r['method']:12s} {r['cells'] or 0:>7d} {r['status']:>6s}"
     cpu = sum(s.get("cpu_s", 0.0) for s in r["stages"].values())
     out += f" {total:8.2f} {cpu:8.2f}"
     for stage in STAGES:
-        t = r["stages"].get(stage, {}).get("time_s")
+        t = r["stages"].get(stage, {}).get("cpu_s")
         out += f" {'-' if t is None else format(t, '8.2f'):>8s}"
     out += f" {r['peak_rss_mb']:8.0f}"
     if prev and prev.get("status") == "ok" and r["status"] == "ok":

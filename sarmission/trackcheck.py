@@ -83,12 +83,51 @@ def crosstrack_m(planned: np.ndarray, track: np.ndarray) -> np.ndarray:
     track = np.asarray(track, float)
     if len(planned) < 3 or len(track) == 0:
         return shapely.distance(LineString(planned), shapely.points(track))
-    # the nearest of the polyline's segments, found through a tree: GEOS would
-    # measure every point against every segment (a long track on a long plan)
-    segments = shapely.linestrings(np.stack([planned[:-1], planned[1:]], axis=1))
-    tree = shapely.STRtree(segments)
-    _, distance = tree.query_nearest(shapely.points(track), return_distance=True, all_matches=False)
-    return distance
+    # GEOS would measure every point against every segment (a long track on a
+    # long plan). Instead: the nearest segment of every 16th point, through a
+    # tree; each point's distance to its two samples' nearest segments bounds
+    # its own; then only the segments whose boxes come that close are measured.
+    a, b = planned[:-1], planned[1:]
+    tree = shapely.STRtree(shapely.linestrings(np.stack([a, b], axis=1)))
+    n = len(track)
+    sample = np.arange(0, n, _SAMPLE_EVERY)
+    if sample[-1] != n - 1:
+        sample = np.append(sample, n - 1)
+    near = tree.query_nearest(shapely.points(track[sample]), all_matches=False)[1]
+    at = np.searchsorted(sample, np.arange(n), side="right") - 1
+    j0, j1 = near[at], near[np.minimum(at + 1, len(sample) - 1)]
+    px, py = track[:, 0], track[:, 1]
+    bound = np.minimum(_segment_m(px, py, a[j0], b[j0]), _segment_m(px, py, a[j1], b[j1]))
+    point, seg = tree.query(shapely.box(px - bound, py - bound, px + bound, py + bound))
+    out = bound.copy()
+    if len(point):
+        if (np.diff(point) < 0).any():
+            order = np.argsort(point, kind="stable")
+            point, seg = point[order], seg[order]
+        d = _segment_m(px[point], py[point], a[seg], b[seg])
+        first = np.flatnonzero(np.r_[True, point[1:] != point[:-1]])
+        owner = point[first]
+        out[owner] = np.minimum(out[owner], np.minimum.reduceat(d, first))
+    return out
+
+
+_SAMPLE_EVERY = 16
+
+
+def _segment_m(px: np.ndarray, py: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of points (px, py) from segments a -> b, elementwise: GEOS's
+    Distance::pointToSegment step for step, so the same figures as shapely's."""
+    ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
+    ex, ey = bx - ax, by - ay
+    len2 = ex * ex + ey * ey
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = ((px - ax) * ex + (py - ay) * ey) / len2
+        s = ((ay - py) * ex - (ax - px) * ey) / len2
+    to_a = np.sqrt((px - ax) * (px - ax) + (py - ay) * (py - ay))
+    to_b = np.sqrt((px - bx) * (px - bx) + (py - by) * (py - by))
+    across = np.abs(s) * np.sqrt(len2)
+    point_like = (ax == bx) & (ay == by)
+    return np.where(point_like | (r <= 0.0), to_a, np.where(r >= 1.0, to_b, across))
 
 
 def polyline_length_m(xy: np.ndarray) -> float:

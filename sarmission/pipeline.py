@@ -7,8 +7,11 @@ module only chains them and gathers what the comparison table shows.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -150,10 +153,34 @@ def unreachable_cells(site: LocalScenario, grid: Grid) -> list[Cell]:
     return [(int(i), int(j)) for i, j in zip(*np.nonzero(enclosed), strict=True)]
 
 
+# Planning makes millions of small objects that live until it ends (poses,
+# pieces, Dubins paths and transits kept in the airspace's caches); at the
+# interpreter's default threshold (700) the cyclic collector runs thousands of
+# times over them, a quarter of the CPU time of a UAV case. Planning frees
+# nothing in cycles worth collecting that often.
+_GC_THRESHOLD0 = 50_000
+
+
+@contextmanager
+def _fewer_collections() -> Iterator[None]:
+    """Raise the collector's first threshold while planning; put it back after."""
+    before = gc.get_threshold()
+    gc.set_threshold(max(before[0], _GC_THRESHOLD0), *before[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*before)
+
+
 def plan_site(site: LocalScenario, methods: list[str], hooks: StageHooks = NO_HOOKS) -> PlanResult:
     """Plan ``site`` with each method. PlanningError when part of the area
     cannot be reached at all: a search plan must not leave it out silently.
     ``hooks`` times the stages or shows their progress (see sarmission.stages)."""
+    with _fewer_collections():
+        return _plan_site(site, methods, hooks)
+
+
+def _plan_site(site: LocalScenario, methods: list[str], hooks: StageHooks) -> PlanResult:
     fitting_fence(site)  # a geofence over the item limit is refused before any work
     with hooks.stage("grid"):
         grid = build_grid(site)

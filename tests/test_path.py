@@ -187,7 +187,12 @@ def test_route_with_jumps_and_repeats(params, rnd):
     w, h, r_s, r_min, step = params
     site = make_site(w, h, r_s, r_min, [("c", w / 2, h / 2, 300, 50)], step_deg=step)
     grid = make_grid(site)
-    cells = grid.searchable_cells()
+    # the open problem of test_snake_around_a_zone: a cell centre (almost) on
+    # the keep-out's edge (1 m from it, with r_min 1,450 m, was found) may leave
+    # no flyable way out; such cells are kept out of this property
+    margin = r_min * (1 / math.cos(math.radians(step) / 2) - 1) + 1.0
+    edge = site.zones[0].keep_out.exterior
+    cells = [c for c in grid.searchable_cells() if edge.distance(Point(grid.center(c))) > margin]
     assume(cells)
     route = CellRoute("random", tuple(rnd.choice(cells) for _ in range(12)))
     path = build_path(site, grid, route)

@@ -25,7 +25,9 @@ none clears them, PlanningError naming ``mission.zone_buffer_m`` (the
 pipeline leaves that method out of a comparison). Where the plan itself
 passes a zone too close, the path is rebuilt with room beside the zones
 (``build(site, room_m)``: turns planned around grown keep-outs, lane ends
-pulled back for them). Building the missions
+pulled back for them), on the scenario's own arcs first and with the
+autopilot's default guidance first, so that a plan that then keeps both
+bounds sets no guidance either. Building the missions
 for a radius is the caller's (the pipeline's): :func:`choose_tracking` takes
 a function from a scenario to its missions, so this module never calls the
 path stage itself.
@@ -305,6 +307,7 @@ def choose_tracking(
     if closest >= buffer:
         best = (own.predicted_xtrack_m, own, site, path, missions)
     room = 0.0
+    own_arcs = (settings.turn_radius_factor, settings.heading_step_deg)
 
     def built(factor: float, step: float, room_m: float):
         tuned = with_arcs(site, factor, step)
@@ -339,6 +342,14 @@ def choose_tracking(
         if candidate is None:
             continue
         tuned, built_path, items = candidate
+        if room > 0.0 and built_path is not path and (factor, step) == own_arcs:
+            # the plan rebuilt with room beside the zones on the scenario's own
+            # arcs: the autopilot's default guidance first, as for the plan
+            # itself, so the parameter file sets none when it is not needed
+            plain = scenario_tracking(site, items, tolerance, buffer)
+            closest = max(closest, plain.clearance_m)
+            if plain.within_bounds:
+                return dataclasses.replace(plain, zone_room_m=room), tuned, built_path, items
         px4 = settings.firmware is Firmware.PX4
         for k, (period, accept) in enumerate(
             PX4_GUIDANCE_CANDIDATES if px4 else GUIDANCE_CANDIDATES

@@ -182,10 +182,7 @@ def predict_track(
                 ):
                     k = min(int((settle_to - along) // step_m), max_steps - steps)
                     if k >= _SETTLED_MIN_STEPS:
-                        laid.append((len(xs), k))
-                        s = along + step_m * np.arange(1, k + 1)
-                        xs.extend((ax + s * ux - xtrack * uy).tolist())
-                        ys.extend((ay + s * uy + xtrack * ux).tolist())
+                        lay_settled(xs, ys, laid, along, k, step_m, (ax, ay), (ux, uy), xtrack)
                         rolls.extend([abs(phi)] * k)
                         x, y = xs[-1], ys[-1]
                         steps += k
@@ -218,8 +215,39 @@ def predict_track(
             if (not last and to_b <= accept) or past:
                 reached.append(len(xs) - 1)
                 break
-    banks = np.degrees(np.asarray(rolls))
+    return finished_track(xs, ys, np.degrees(np.asarray(rolls)), reached, laid)
+
+
+def lay_settled(
+    xs: list[float],
+    ys: list[float],
+    laid: list[tuple[int, int]],
+    along_m: float,
+    k: int,
+    step_m: float,
+    a: tuple[float, float],
+    u: tuple[float, float],
+    xtrack_m: float,
+) -> None:
+    """Extend the track by ``k`` steps of a settled stretch: laid along the
+    leg from ``a`` (unit direction ``u``) at the cross-track it settled at,
+    from ``along_m``; recorded in ``laid`` as (first index, count)."""
+    (ax, ay), (ux, uy) = a, u
+    laid.append((len(xs), k))
+    s = along_m + step_m * np.arange(1, k + 1)
+    xs.extend((ax + s * ux - xtrack_m * uy).tolist())
+    ys.extend((ay + s * uy + xtrack_m * ux).tolist())
+
+
+def finished_track(
+    xs: list[float],
+    ys: list[float],
+    banks_deg: np.ndarray,
+    reached: list[int],
+    laid: list[tuple[int, int]],
+) -> PredictedTrack:
+    """The PredictedTrack of a stepped flight, its laid stretches marked settled."""
     settled = np.zeros(len(xs), bool)
     for first, k in laid:
         settled[first : first + k] = True
-    return PredictedTrack(np.column_stack([xs, ys]), banks, tuple(reached), settled)
+    return PredictedTrack(np.column_stack([xs, ys]), banks_deg, tuple(reached), settled)

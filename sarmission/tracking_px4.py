@@ -67,6 +67,8 @@ from sarmission.tracking import (
     SETTLED_XTRACK_M,
     PredictedTrack,
     _wrap,
+    finished_track,
+    lay_settled,
 )
 
 # PX4's defaults (fw_path_navigation_params.c, navigator_params.c,
@@ -237,10 +239,7 @@ def predict_track(
                 ):
                     k = min(int((settle_to - along) // step_m), max_steps - steps)
                     if k >= _SETTLED_MIN_STEPS:
-                        laid.append((len(xs), k))
-                        s = along + step_m * np.arange(1, k + 1)
-                        xs.extend((ax + s * ux - xtrack * uy).tolist())
-                        ys.extend((ay + s * uy + xtrack * ux).tolist())
+                        lay_settled(xs, ys, laid, along, k, step_m, (ax, ay), (ux, uy), xtrack)
                         banks.extend([math.degrees(abs(phi))] * k)
                         x, y = xs[-1], ys[-1]
                         steps += k
@@ -282,7 +281,4 @@ def predict_track(
                 break
         else:
             reached.append(len(xs) - 1)  # missed (or max_steps): the next leg from here
-    settled = np.zeros(len(xs), bool)
-    for first, k in laid:
-        settled[first : first + k] = True
-    return PredictedTrack(np.column_stack([xs, ys]), np.asarray(banks), tuple(reached), settled)
+    return finished_track(xs, ys, np.asarray(banks), reached, laid)

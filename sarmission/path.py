@@ -499,17 +499,10 @@ def _join_with_room(
     if roomy is None:
         return _join(air, stations, i, radius_m, reach_m, far_m, joins)
     a0, b0 = stations[i][-1], stations[i + 1][0]
-    last = len(stations) - 2  # the runway legs (first and last station lists) stay as they are
     onward = None
     if len(stations[i + 1]) == 1 and i + 2 < len(stations):
         # a one-cell lane is also where the next join starts: it must leave from there
-        nxt = stations[i + 2]
-        if i + 2 > last:
-            onward = [(0.0, nxt[0])]
-        elif len(nxt) == 1:
-            onward = _moved_cell(air, roomy, nxt[0], pull_max_m)
-        else:
-            onward = _pulled_ends(nxt, False, pull_max_m)
+        onward = _lane_starts(air, roomy, stations, i + 2, pull_max_m)
         onward = [q for _, q in onward if not roomy.contains(q.xy)]
     if not roomy.contains(a0.xy) and not roomy.contains(b0.xy):
         saved = (list(stations[i]), list(stations[i + 1]), list(joins[i - 1]) if i else None)
@@ -523,12 +516,7 @@ def _join_with_room(
         if saved[2] is not None:
             joins[i - 1] = saved[2]
     leads = _pulled_ends(stations[i], True, pull_max_m) if i >= 1 else [(0.0, a0)]
-    if i + 1 > last:
-        tails = [(0.0, b0)]
-    elif len(stations[i + 1]) == 1:
-        tails = _moved_cell(air, roomy, b0, pull_max_m)
-    else:
-        tails = _pulled_ends(stations[i + 1], False, pull_max_m)
+    tails = _lane_starts(air, roomy, stations, i + 1, pull_max_m)
     combos = sorted(((da + db, pa, pb) for da, pa in leads for db, pb in tails), key=lambda c: c[0])
     first = None  # the first clear join, should none leave the one-cell lane clear
     for _, pa, pb in combos:
@@ -547,6 +535,20 @@ def _join_with_room(
         return _join(air, stations, i, radius_m, reach_m, far_m, joins)
     stations[i][-1], stations[i + 1][0], pieces = first
     return pieces
+
+
+def _lane_starts(
+    air: Airspace, roomy: Airspace, stations: list[list[Pose]], j: int, pull_max_m: float
+) -> list[tuple[float, Pose]]:
+    """Where station list ``j`` may start, (distance moved, pose): a search
+    lane's start pulled into it, a one-cell lane's station moved away from the
+    zone; the landing legs (the last station list) as they are."""
+    lane = stations[j]
+    if j > len(stations) - 2:
+        return [(0.0, lane[0])]
+    if len(lane) == 1:
+        return _moved_cell(air, roomy, lane[0], pull_max_m)
+    return _pulled_ends(lane, False, pull_max_m)
 
 
 def _leaves(air: Airspace, pose: Pose, ends: list[Pose], radius_m: float) -> bool:

@@ -203,22 +203,55 @@ def flight_parameters(
     fp = mission_parameters(missions, fly_r, scenario.mission.firmware)
     if tracking is None or not tracking.tuned:
         return fp
+    g = tracking.l1
     if fp.firmware is Firmware.PX4:
-        return _with_px4_guidance(fp, tracking.l1)
-    return _with_guidance(fp, tracking.l1)
-
-
-def _with_guidance(fp: FlightParameters, l1) -> FlightParameters:
+        why = "the track was predicted with it (sarmission.tracking_px4)"
+        return _with_guidance(
+            fp,
+            "FW_R_LIM",
+            g.roll_limit_deg,
+            [
+                Parameter(
+                    "NPFG_PERIOD",
+                    g.period_s,
+                    Rule.EQUAL,
+                    why,
+                    documented_range=PX4_NPFG_PERIOD_RANGE_S,
+                ),
+                Parameter(
+                    "NPFG_SW_DST_MLT",
+                    g.switch_distance_multiplier,
+                    Rule.EQUAL,
+                    why,
+                    documented_range=PX4_NPFG_SW_DST_MLT_RANGE,
+                ),
+            ],
+        )
     why = "the track was predicted with it (sarmission.tracking)"
+    return _with_guidance(
+        fp,
+        "ROLL_LIMIT_DEG",
+        g.roll_limit_deg,
+        [
+            Parameter("NAVL1_PERIOD", g.period_s, Rule.EQUAL, why, documented_range=(1.0, 60.0)),
+            Parameter("WP_RADIUS", g.wp_radius_m, Rule.EQUAL, why, integer=True),
+        ],
+    )
+
+
+def _with_guidance(
+    fp: FlightParameters, roll_name: str, roll_limit_deg: float, guidance: list[Parameter]
+) -> FlightParameters:
+    """``fp`` with the guidance parameters the track was predicted with and
+    its roll limit (``roll_name``) set to the one it was predicted at; a value
+    now outside its documented range (PX4's FW_R_LIM below 35 degrees, say)
+    is a warning."""
     params = [
-        _with_roll_limit(p, l1.roll_limit_deg) if p.name == "ROLL_LIMIT_DEG" else p
-        for p in fp.parameters
+        _with_roll_limit(p, roll_limit_deg) if p.name == roll_name else p for p in fp.parameters
     ]
-    params += [
-        Parameter("NAVL1_PERIOD", l1.period_s, Rule.EQUAL, why, documented_range=(1.0, 60.0)),
-        Parameter("WP_RADIUS", l1.wp_radius_m, Rule.EQUAL, why, integer=True),
-    ]
-    return FlightParameters(fp.firmware, tuple(params), fp.warnings)
+    params += guidance
+    new = tuple(w for w in _range_warning_lines(params) if w not in fp.warnings)
+    return FlightParameters(fp.firmware, tuple(params), fp.warnings + new)
 
 
 def _with_roll_limit(p: Parameter, limit_deg: float) -> Parameter:
@@ -237,29 +270,6 @@ def _with_roll_limit(p: Parameter, limit_deg: float) -> Parameter:
 
 PX4_NPFG_PERIOD_RANGE_S = (1.0, 100.0)  # NPFG_PERIOD @min / @max
 PX4_NPFG_SW_DST_MLT_RANGE = (0.1, 1.0)  # NPFG_SW_DST_MLT @min / @max
-
-
-def _with_px4_guidance(fp: FlightParameters, npfg) -> FlightParameters:
-    why = "the track was predicted with it (sarmission.tracking_px4)"
-    params = [
-        _with_roll_limit(p, npfg.roll_limit_deg) if p.name == "FW_R_LIM" else p
-        for p in fp.parameters
-    ]
-    params += [
-        Parameter(
-            "NPFG_PERIOD", npfg.period_s, Rule.EQUAL, why, documented_range=PX4_NPFG_PERIOD_RANGE_S
-        ),
-        Parameter(
-            "NPFG_SW_DST_MLT",
-            npfg.switch_distance_multiplier,
-            Rule.EQUAL,
-            why,
-            documented_range=PX4_NPFG_SW_DST_MLT_RANGE,
-        ),
-    ]
-    # the roll limit may now lie outside its documented range (below PX4's 35 degrees)
-    new = tuple(w for w in _range_warning_lines(params) if w not in fp.warnings)
-    return FlightParameters(fp.firmware, tuple(params), fp.warnings + new)
 
 
 def _range_warning_lines(params: Sequence[Parameter]) -> tuple[str, ...]:

@@ -14,6 +14,7 @@ dropped rather than trusted.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -96,7 +97,8 @@ class DubinsPath:
 
     @property
     def length_m(self) -> float:
-        return float(sum(self.lengths_m))
+        a, b, c = self.lengths_m  # summed in this order, as dubins_paths_many sums them
+        return float(a + b + c)
 
     def pieces(self) -> list[Piece]:
         """The non-empty pieces, each with its own start pose (a new list)."""
@@ -242,3 +244,185 @@ def shortest_dubins(start: Pose, end: Pose, radius_m: float) -> DubinsPath:
     if not paths:  # cannot happen for valid input: some word always exists
         raise ArithmeticError(f"no Dubins word joins {start} to {end} at {radius_m} m")
     return paths[0]
+
+
+# --------------------------------------------------------------------------
+# Many pose pairs at once: the same closed forms over numpy arrays.
+#
+# The batch must give the very paths dubins_paths gives (the path stage pins
+# its output to 1e-6 m, and a last-bit change can flip a tie between words),
+# so every operation is the scalar one in the same order: numpy's sin, cos,
+# sqrt and fmod round as the math module does; its arctan2, arccos and hypot
+# may differ in the last bit, so those three call the math functions.
+
+_SIGNS = np.array([[{"L": 1.0, "R": -1.0, "S": 0.0}[k] for k in w] for w in WORDS])
+_atan2 = np.frompyfunc(math.atan2, 2, 1)
+_acos = np.frompyfunc(math.acos, 1, 1)
+_hypot = np.frompyfunc(math.hypot, 2, 1)
+
+
+def _mod2pi_many(a: np.ndarray) -> np.ndarray:
+    """:func:`mod2pi` elementwise."""
+    a = np.fmod(a, TWO_PI)
+    return np.where(a < 0, a + TWO_PI, np.where(a >= TWO_PI, 0.0, a))
+
+
+def _wrap_pi_many(a: np.ndarray) -> np.ndarray:
+    """:func:`wrap_pi` elementwise."""
+    a = _mod2pi_many(a + math.pi) - math.pi
+    return np.where(a == -math.pi, math.pi, a)
+
+
+def advance_many(
+    x: np.ndarray, y: np.ndarray, h: np.ndarray, sign: np.ndarray, s_m: np.ndarray, radius_m
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`advance` elementwise; ``sign`` is 1 (L), -1 (R) or 0 (S)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sr = sign * radius_m
+        cx = x - sr * np.sin(h)
+        cy = y + sr * np.cos(h)
+        h2 = h + sign * s_m / radius_m
+        line = sign == 0.0
+        return (
+            np.where(line, x + s_m * np.cos(h), cx + sr * np.sin(h2)),
+            np.where(line, y + s_m * np.sin(h), cy - sr * np.cos(h2)),
+            np.where(line, h, h2),
+        )
+
+
+def _candidates_many(alpha: np.ndarray, beta: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """:func:`_candidates` for arrays: shape (n, 6, 3), NaN where a word has
+    no solution (words in the order of WORDS)."""
+    sa, sb, ca, cb = np.sin(alpha), np.sin(beta), np.cos(alpha), np.cos(beta)
+    cab = np.cos(alpha - beta)
+    out = np.full((len(d), 6, 3), np.nan)
+
+    def atan2(y, x):
+        return _atan2(y, x).astype(float)
+
+    with np.errstate(invalid="ignore"):
+        p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb)
+        tmp = atan2(cb - ca, d + sa - sb)
+        ok = p2 >= 0.0
+        out[ok, 0] = np.stack(
+            [_mod2pi_many(tmp - alpha), np.sqrt(p2), _mod2pi_many(beta - tmp)], axis=1
+        )[ok]
+
+        p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa)
+        tmp = atan2(ca - cb, d - sa + sb)
+        ok = p2 >= 0.0
+        out[ok, 1] = np.stack(
+            [_mod2pi_many(alpha - tmp), np.sqrt(p2), _mod2pi_many(tmp - beta)], axis=1
+        )[ok]
+
+        p2 = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb)
+        ok = p2 >= 0.0
+        p = np.sqrt(p2)
+        tmp = atan2(-ca - cb, d + sa + sb) - atan2(np.full_like(p, -2.0), p)
+        out[ok, 2] = np.stack(
+            [_mod2pi_many(tmp - alpha), p, _mod2pi_many(tmp - _mod2pi_many(beta))], axis=1
+        )[ok]
+
+        p2 = -2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb)
+        ok = p2 >= 0.0
+        p = np.sqrt(p2)
+        tmp = atan2(ca + cb, d - sa - sb) - atan2(np.full_like(p, 2.0), p)
+        out[ok, 3] = np.stack([_mod2pi_many(alpha - tmp), p, _mod2pi_many(beta - tmp)], axis=1)[ok]
+
+        c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0
+        ok = np.abs(c) <= 1.0
+        if ok.any():
+            a, b, cc = alpha[ok], beta[ok], c[ok]
+            p = _mod2pi_many(TWO_PI - _acos(cc).astype(float))
+            t = _mod2pi_many(a - atan2(ca[ok] - cb[ok], d[ok] - sa[ok] + sb[ok]) + p / 2.0)
+            out[ok, 4] = np.stack([t, p, _mod2pi_many(a - b - t + p)], axis=1)
+
+        c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0
+        ok = np.abs(c) <= 1.0
+        if ok.any():
+            a, b, cc = alpha[ok], beta[ok], c[ok]
+            p = _mod2pi_many(TWO_PI - _acos(cc).astype(float))
+            t = _mod2pi_many(-a - atan2(ca[ok] - cb[ok], d[ok] + sa[ok] - sb[ok]) + p / 2.0)
+            out[ok, 5] = np.stack([t, p, _mod2pi_many(b - a - t + p)], axis=1)
+    return out
+
+
+@dataclass(frozen=True)
+class DubinsBatch:
+    """The Dubins words of many pose pairs, as :func:`dubins_paths` gives them
+    pair by pair (see :func:`dubins_paths_many`). The words kept are flattened,
+    each pair's shortest first: ``pair[k]`` is the pair word k joins, ``word``
+    its index in WORDS, ``lengths_m`` (m, 3) its piece lengths."""
+
+    starts: tuple[Pose, ...]
+    ends: tuple[Pose, ...]
+    radius_m: float
+    pair: np.ndarray
+    word: np.ndarray
+    lengths_m: np.ndarray
+
+    def paths(self) -> list[list[DubinsPath]]:
+        """Per pair, its words shortest first (dubins_paths of that pair)."""
+        out: list[list[DubinsPath]] = [[] for _ in self.starts]
+        r = self.radius_m
+        for k, w, lengths in zip(
+            self.pair.tolist(), self.word.tolist(), self.lengths_m.tolist(), strict=True
+        ):
+            out[k].append(DubinsPath(self.starts[k], r, WORDS[w], tuple(lengths)))
+        return out
+
+    def pieces(self) -> tuple[np.ndarray, ...]:
+        """The non-empty pieces of every word, as DubinsPath.pieces makes them:
+        (word number, sign (1 L, -1 R, 0 S), start x, y, heading, length), each
+        an array with one entry per piece."""
+        m = len(self.pair)
+        x = np.fromiter((self.starts[k].x_m for k in self.pair.tolist()), float, m)
+        y = np.fromiter((self.starts[k].y_m for k in self.pair.tolist()), float, m)
+        h = np.fromiter((self.starts[k].heading_rad for k in self.pair.tolist()), float, m)
+        cols: list[list[np.ndarray]] = [[] for _ in range(6)]
+        number = np.arange(m)
+        for j in range(3):
+            sign = _SIGNS[self.word, j]
+            length = self.lengths_m[:, j]
+            keep = length > 0.0
+            for col, v in zip(cols, (number, sign, x, y, h, length), strict=True):
+                col.append(v[keep])
+            nx, ny, nh = advance_many(x, y, h, sign, length, self.radius_m)
+            x, y, h = np.where(keep, nx, x), np.where(keep, ny, y), np.where(keep, nh, h)
+        return tuple(np.concatenate(c) for c in cols)
+
+
+def dubins_paths_many(pairs: Sequence[tuple[Pose, Pose]], radius_m: float) -> DubinsBatch:
+    """:func:`dubins_paths` of every pose pair in ``pairs`` at once, the very
+    same words, lengths and order (tests/test_dubins.py checks)."""
+    if not radius_m > 0.0:
+        raise ValueError(f"radius_m must be positive, got {radius_m!r}")
+    n = len(pairs)
+    starts = tuple(a for a, _ in pairs)
+    ends = tuple(b for _, b in pairs)
+    sx = np.fromiter((a.x_m for a in starts), float, n)
+    sy = np.fromiter((a.y_m for a in starts), float, n)
+    sh = np.fromiter((a.heading_rad for a in starts), float, n)
+    ex = np.fromiter((b.x_m for b in ends), float, n)
+    ey = np.fromiter((b.y_m for b in ends), float, n)
+    eh = np.fromiter((b.heading_rad for b in ends), float, n)
+    dx, dy = ex - sx, ey - sy
+    d = _hypot(dx, dy).astype(float) / radius_m
+    phi = np.where(d > 0.0, _atan2(dy, dx).astype(float), 0.0)
+    alpha = _mod2pi_many(sh - phi)
+    beta = _mod2pi_many(eh - phi)
+    lengths = _candidates_many(alpha, beta, d) * radius_m
+    solved = ~np.isnan(lengths[:, :, 0])
+    # fly each solved word to its end, as dubins_paths checks it (zero pieces too)
+    k, w = np.nonzero(solved)
+    x, y, h = sx[k], sy[k], sh[k]
+    for j in range(3):
+        x, y, h = advance_many(x, y, h, _SIGNS[w, j], lengths[k, w, j], radius_m)
+    tol_m = 1e-6 * radius_m + 1e-6
+    miss = _hypot(x - ex[k], y - ey[k]).astype(float) if len(k) else np.zeros(0)
+    reach = (miss <= tol_m) & (np.abs(_wrap_pi_many(h - eh[k])) <= 1e-6)
+    k, w = k[reach], w[reach]
+    total = lengths[k, w, 0] + lengths[k, w, 1] + lengths[k, w, 2]
+    order = np.lexsort((total, k))  # by pair, then by length; stable: WORDS order on a tie
+    k, w = k[order], w[order]
+    return DubinsBatch(starts, ends, radius_m, k, w, lengths[k, w])

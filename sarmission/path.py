@@ -299,6 +299,9 @@ def _join(
     return list(mid)
 
 
+BENT_BATCH = 32  # combos of a bent join whose direct Dubins words are solved at once
+
+
 def _bent_join(
     air: Airspace,
     stations: list[list[Pose]],
@@ -349,9 +352,24 @@ def _bent_join(
         key=lambda c: c[0],
     )
     best: tuple | None = None
-    for extra, pa, ka, pb, kb in combos:
+    prepared = 0
+    for n, (extra, pa, ka, pb, kb) in enumerate(combos):
         if best is not None and extra + floor_m >= best[0]:
             break
+        if n >= prepared:
+            # the direct Dubins words of the next combos in one batch (most
+            # searches stop after a few dozen)
+            prepared = n + BENT_BATCH
+            air.prepare_pairs([(c[1], c[3]) for c in combos[n:prepared]], radius_m)
+        if (
+            best is not None
+            and (before is None or pa is a0)
+            and extra + shortest_dubins(pa, pb, radius_m).length_m >= best[0] + 1e-6
+        ):
+            # no transit is shorter than the Dubins path that ignores the
+            # zones: this one cannot beat the best (the metre's millionth
+            # covers the rounding of a sum of pieces)
+            continue
         try:
             mid = air.transit(pa, pb, radius_m, last_resort=False)
             redo = None

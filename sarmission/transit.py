@@ -30,7 +30,7 @@ import shapely.ops
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
-from sarmission.dubins import DubinsPath, Piece, Pose, advance_xy, dubins_paths, wrap_pi
+from sarmission.dubins import DubinsPath, Piece, Pose, dubins_paths, dubins_paths_many, wrap_pi
 from sarmission.errors import PlanningError
 
 XY = tuple[float, float]
@@ -292,12 +292,27 @@ class _ArcVertices:
 
 def _arc_vertices(pieces: Sequence[Piece]) -> _ArcVertices:
     m = len(pieces)
-    x0 = np.fromiter((p.start.x_m for p in pieces), float, m)
-    y0 = np.fromiter((p.start.y_m for p in pieces), float, m)
-    h0 = np.fromiter((p.start.heading_rad for p in pieces), float, m)
-    length = np.fromiter((p.length_m for p in pieces), float, m)
-    radius = np.fromiter((p.radius_m for p in pieces), float, m)
-    sign = np.fromiter((1.0 if p.kind == "L" else -1.0 for p in pieces), float, m)
+    return _arc_vertices_of(
+        np.fromiter((p.start.x_m for p in pieces), float, m),
+        np.fromiter((p.start.y_m for p in pieces), float, m),
+        np.fromiter((p.start.heading_rad for p in pieces), float, m),
+        np.fromiter((p.length_m for p in pieces), float, m),
+        np.fromiter((p.radius_m for p in pieces), float, m),
+        np.fromiter((1.0 if p.kind == "L" else -1.0 for p in pieces), float, m),
+    )
+
+
+def _arc_vertices_of(
+    x0: np.ndarray,
+    y0: np.ndarray,
+    h0: np.ndarray,
+    length: np.ndarray,
+    radius: np.ndarray,
+    sign: np.ndarray,
+) -> _ArcVertices:
+    """:func:`_arc_vertices` of arcs given as arrays (start pose, length,
+    radius, 1 for left or -1 for right)."""
+    m = len(x0)
     turn = np.abs(length / radius)
     n = np.maximum(2, np.ceil(turn / math.radians(5.0)).astype(int) + 1)
     # the outer edge circumscribes the arc so the strip contains it
@@ -480,26 +495,59 @@ class Airspace:
         >= 2 mm round the point lies in the strip, so the overlap is >= 1e-5
         m^2) or on the outer edge (inner margin <= 0, the strip is that line).
         """
-        out = np.zeros(len(flights), dtype=bool)
+        if self._core is None or not flights:
+            return np.zeros(len(flights), dtype=bool)
+        pieces = [(i, p) for i, f in enumerate(flights) for p in f]
+        m = len(pieces)
+        return self.surely_blocked_of(
+            len(flights),
+            np.fromiter((i for i, _ in pieces), int, m),
+            np.fromiter(
+                (0.0 if p.kind == "S" else 1.0 if p.kind == "L" else -1.0 for _, p in pieces),
+                float,
+                m,
+            ),
+            np.fromiter((p.start.x_m for _, p in pieces), float, m),
+            np.fromiter((p.start.y_m for _, p in pieces), float, m),
+            np.fromiter((p.start.heading_rad for _, p in pieces), float, m),
+            np.fromiter((p.length_m for _, p in pieces), float, m),
+            np.fromiter((p.radius_m for _, p in pieces), float, m),
+        )
+
+    def surely_blocked_of(
+        self,
+        n_flights: int,
+        owner: np.ndarray,
+        sign: np.ndarray,
+        x0: np.ndarray,
+        y0: np.ndarray,
+        h0: np.ndarray,
+        length: np.ndarray,
+        radius: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`surely_blocked` of pieces given as arrays, one entry per
+        piece: the flight it belongs to (0 .. n_flights - 1), 1 (L), -1 (R) or
+        0 (S), its start pose, length and radius (no Piece objects needed)."""
+        out = np.zeros(n_flights, dtype=bool)
         if self._core is None:
             return out
-        straight = [(i, p) for i, f in enumerate(flights) for p in f if p.kind == "S"]
-        arcs = [(i, p) for i, f in enumerate(flights) for p in f if p.kind != "S"]
         xs, ys, owners = [], [], []
-        if straight:
-            pieces = [p for _, p in straight]
-            length = np.fromiter((p.length_m for p in pieces), float, len(pieces))
-            n = np.clip(np.ceil(length / 50.0), 2, 32).astype(int)
-            which = np.repeat(np.arange(len(pieces)), n - 1)
+        line = sign == 0.0
+        if line.any():
+            length_s = length[line]
+            n = np.clip(np.ceil(length_s / 50.0), 2, 32).astype(int)
+            which = np.repeat(np.arange(len(length_s)), n - 1)
             k = np.arange(1, len(which) + 1) - np.repeat(np.cumsum(n - 1) - (n - 1), n - 1)
-            s = length[which] * k / n[which]
-            keep = (s >= 1e-3) & (length[which] - s >= 1e-3)
-            xy = advance_xy(pieces, which[keep], s[keep])
-            xs.append(xy[:, 0])
-            ys.append(xy[:, 1])
-            owners.append(np.fromiter((i for i, _ in straight), int, len(straight))[which[keep]])
-        if arcs:
-            v = _arc_vertices([p for _, p in arcs])
+            s = length_s[which] * k / n[which]
+            keep = (s >= 1e-3) & (length_s[which] - s >= 1e-3)
+            at = which[keep]
+            h = h0[line][at]
+            xs.append(x0[line][at] + s[keep] * np.cos(h))
+            ys.append(y0[line][at] + s[keep] * np.sin(h))
+            owners.append(owner[line][at])
+        arc = ~line
+        if arc.any():
+            v = _arc_vertices_of(x0[arc], y0[arc], h0[arc], length[arc], radius[arc], sign[arc])
             n = v.n[v.arc]
             step = 2.0 * np.arccos(np.minimum(1.0, 1.0 / v.grow))  # the vertex spacing
             r = v.radius[v.arc]
@@ -519,7 +567,7 @@ class Airspace:
                 use = inner & (2.0 * r * v.grow * np.sin(step / 2.0) > 1e-3)
                 xs.append((v.cx + (v.px - v.cx) * v.grow)[use])
                 ys.append((v.cy + (v.py - v.cy) * v.grow)[use])
-            owners.append(np.fromiter((i for i, _ in arcs), int, len(arcs))[v.arc[use]])
+            owners.append(owner[arc][v.arc[use]])
         if not xs:
             return out
         x, y, owner = np.concatenate(xs), np.concatenate(ys), np.concatenate(owners)
@@ -621,6 +669,13 @@ class Airspace:
                 routes.append(self.graph(growth).shortest_path(a_xy, b_xy))
             except PlanningError as exc:
                 last_error = exc
+        # the legs of every polyline flown below, solved in one batch
+        layered = [
+            self._layers(start, end, [(float(x), float(y)) for x, y in c], radius_m, False)
+            for c in routes
+            if _polyline_m(c) <= best_len + 1e-6
+        ]
+        self.prepare_pairs([p for layers in layered for p in _layer_pairs(layers, 0)], radius_m)
         for corners in routes:
             # a flight through the corners is at least as long as their polyline
             if _polyline_m(corners) > best_len + 1e-6:
@@ -794,9 +849,12 @@ class Airspace:
         new = [(a, b) for a, b in dict.fromkeys(pairs) if (a, b, radius_m) not in self._pair_cache]
         if not new:
             return
-        words = [dubins_paths(a, b, radius_m) for a, b in new]
-        flights = [p.pieces() for paths in words for p in paths]
-        surely = self.surely_blocked(flights)
+        batch = dubins_paths_many(new, radius_m)
+        words = batch.paths()
+        number, sign, x, y, h, length = batch.pieces()
+        surely = self.surely_blocked_of(
+            len(batch.pair), number, sign, x, y, h, length, np.full(len(number), radius_m)
+        )
         at = 0
         for (a, b), paths in zip(new, words, strict=True):
             self._pair_cache[(a, b, radius_m)] = [paths, 0, None, surely[at : at + len(paths)]]
@@ -932,17 +990,10 @@ class Airspace:
         ]
         for k, opt in enumerate(layers[0]):
             cost[0][k] = sum(p.length_m for p in opt.before)
+        # every pair the search may fly, solved in one batch (the bulk
+        # geometry's per-call cost is what a layer at a time pays)
+        self.prepare_pairs(_layer_pairs(layers, max_skip), radius_m)
         for j in range(1, n):
-            self.prepare_pairs(
-                [
-                    (prev.pose, opt.pose)
-                    for i in range(max(0, j - 1 - max_skip), j)
-                    for m, prev in enumerate(layers[i])
-                    if cost[i][m] < inf
-                    for opt in layers[j]
-                ],
-                radius_m,
-            )
             for k, opt in enumerate(layers[j]):
                 for i in range(max(0, j - 1 - max_skip), j):
                     for m, prev in enumerate(layers[i]):
@@ -983,6 +1034,18 @@ class _Option:
     pose: Pose
     before: tuple[Piece, ...] = ()
     after: tuple[Piece, ...] = ()
+
+
+def _layer_pairs(layers: list[list[_Option]], max_skip: int) -> list[tuple[Pose, Pose]]:
+    """The pose pairs :meth:`Airspace._fly_layers` may join: each option to
+    every option of the next 1 + ``max_skip`` layers."""
+    return [
+        (prev.pose, opt.pose)
+        for j in range(1, len(layers))
+        for i in range(max(0, j - 1 - max_skip), j)
+        for prev in layers[i]
+        for opt in layers[j]
+    ]
 
 
 def _pose_options(p: Pose | XY, other: XY, arriving: bool = False) -> list[Pose]:

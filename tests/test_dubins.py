@@ -1,9 +1,10 @@
 import math
 
+import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sarmission.dubins import Pose, dubins_paths, shortest_dubins
+from sarmission.dubins import Piece, Pose, dubins_paths, dubins_paths_many, shortest_dubins
 
 coord = st.floats(-5000, 5000)
 heading = st.floats(-math.pi, math.pi)
@@ -70,3 +71,37 @@ def test_sample_is_on_the_path_and_dense():
     gaps = [math.dist(a, b) for a, b in zip(pts[:-1], pts[1:], strict=True)]
     assert max(gaps) <= 10.0 + 1e-9
     assert math.dist(pts[-1], (300, 400)) < 1e-6
+
+
+pose = st.builds(Pose, coord, coord, heading)
+# poses on a lattice at right-angle headings: the ties between words that a
+# grid of lanes makes (equal lengths, zero-length pieces) are where an order
+# or a last bit would differ first
+lattice = st.builds(
+    Pose,
+    st.integers(-6, 6).map(lambda k: 150.0 * k),
+    st.integers(-6, 6).map(lambda k: 150.0 * k),
+    st.integers(-4, 4).map(lambda k: k * math.pi / 2),
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(pose | lattice, pose | lattice), min_size=1, max_size=12), radius)
+def test_the_batch_gives_the_very_paths_pair_by_pair(pairs, r):
+    batch = dubins_paths_many(pairs, r)
+    assert batch.paths() == [dubins_paths(a, b, r) for a, b in pairs]
+    number, sign, x, y, h, length = batch.pieces()
+    flat = [p for paths in batch.paths() for path in paths for p in path.pieces()]
+    owner = [
+        k for k, path in enumerate(p for ps in batch.paths() for p in ps) for _ in path.pieces()
+    ]
+    order = np.lexsort((np.arange(len(number)), number))  # per word, pieces in flight order
+    kinds = {1.0: "L", -1.0: "R", 0.0: "S"}
+    got = [
+        (int(number[i]), Piece(Pose(x[i], y[i], h[i]), kinds[sign[i]], length[i], r)) for i in order
+    ]
+    assert got == list(zip(owner, flat, strict=True))
+
+
+def test_the_batch_of_no_pairs_is_empty():
+    assert dubins_paths_many([], 100.0).paths() == []

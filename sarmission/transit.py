@@ -30,7 +30,7 @@ import shapely.ops
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
-from sarmission.dubins import DubinsPath, Piece, Pose, dubins_paths, dubins_paths_many, wrap_pi
+from sarmission.dubins import DubinsPath, Piece, Pose, dubins_paths_many, wrap_pi
 from sarmission.errors import PlanningError
 
 XY = tuple[float, float]
@@ -79,7 +79,8 @@ def _tangent_at(
 TANGENT_SLACK = 1.01  # an edge may cut this many times its corner's band into the ring
 TANGENT_SLACK_CAP_M = 1.0  # ... but never more than this in a graph of over EXACT_CORNERS
 EXACT_CORNERS = 1_000
-_PAIR_BLOCK_ROWS = 256  # corners whose pairs are screened at once
+_PAIR_BLOCK_ROWS = 256
+_CORE_SAMPLES = 7  # points per segment tested against the zones' core before GEOS's touches  # corners whose pairs are screened at once
 
 
 def _pairs_from(i0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -101,6 +102,10 @@ class TransitGraph:
         self._blocker = merged if not merged.is_empty else None
         if self._blocker is not None:
             shapely.prepare(self._blocker)
+        core = None if self._blocker is None else self._blocker.buffer(-CORE_M)
+        self._core = None if core is None or core.is_empty else core
+        if self._core is not None:
+            shapely.prepare(self._core)
         self._obstacle_array = np.array(self.obstacles, dtype=object)
         shapely.prepare(self._obstacle_array)  # the visibility tests ask of them many times
         self._tree = shapely.STRtree(self._obstacle_array)
@@ -161,7 +166,19 @@ class TransitGraph:
     def _visible_many(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         if self._blocker is None or len(a) == 0:
             return np.ones(len(a), dtype=bool)
-        segs = shapely.linestrings(np.stack([a, b], axis=1))
+        visible = np.ones(len(a), dtype=bool)
+        if self._core is not None:
+            # a segment with a point well inside a zone enters it: no need to
+            # ask GEOS whether it only touches (the costly test below)
+            t = np.arange(1, _CORE_SAMPLES + 1) / (_CORE_SAMPLES + 1)
+            d = b - a
+            x = (a[:, :1] + d[:, :1] * t).ravel()
+            y = (a[:, 1:] + d[:, 1:] * t).ravel()
+            visible = ~shapely.contains_xy(self._core, x, y).reshape(len(a), -1).any(axis=1)
+        rest = np.flatnonzero(visible)
+        if len(rest) == 0:
+            return visible
+        segs = shapely.linestrings(np.stack([a[rest], b[rest]], axis=1))
         # each segment against the zones it meets; touching a zone's boundary
         # is fine, entering its interior is not
         # (the prepared zones asked first: the tree's predicate would test each
@@ -172,8 +189,7 @@ class TransitGraph:
             hit = shapely.intersects(obs, cand)
             seg_i, obs, cand = seg_i[hit], obs[hit], cand[hit]
             seg_i = seg_i[~shapely.touches(obs, cand)]
-        visible = np.ones(len(a), dtype=bool)
-        visible[seg_i] = False
+        visible[rest[seg_i]] = False
         return visible
 
     def _node_visibility(self, p: XY, towards: bool) -> np.ndarray:
@@ -331,19 +347,14 @@ def _arc_vertices_of(
     return _ArcVertices(arc, k, n, first, px, py, c_x, c_y, grow[arc], radius)
 
 
-def _arc_bands(
-    pieces: Sequence[Piece], inner_m: float, v: _ArcVertices | None = None
-) -> np.ndarray:
-    """For each arc of ``pieces``, the strip between it and its concentric copy
-    ``inner_m`` closer to the centre (a LineString along the arc when
-    ``inner_m`` <= 0): where the polyline's chords and the aircraft's fillets
-    may run. All arcs at once, one ring per arc (``v``: their vertices, if
-    already found).
+def _arc_bands(v: _ArcVertices, inner_m: float) -> np.ndarray:
+    """For each arc of ``v`` (:func:`_arc_vertices`), the strip between it and
+    its concentric copy ``inner_m`` closer to the centre (a LineString along
+    the arc when ``inner_m`` <= 0): where the polyline's chords and the
+    aircraft's fillets may run. All arcs at once, one ring per arc.
     """
-    if len(pieces) == 0:
+    if len(v.n) == 0:
         return np.empty(0, dtype=object)
-    if v is None:
-        v = _arc_vertices(pieces)
     outer = np.stack([v.cx + (v.px - v.cx) * v.grow, v.cy + (v.py - v.cy) * v.grow], axis=1)
     if inner_m <= 0.0:
         return shapely.linestrings(outer, indices=v.arc)
@@ -358,6 +369,7 @@ def _arc_bands(
     return shapely.polygons(rings)
 
 
+_SIGN = {"L": 1.0, "R": -1.0, "S": 0.0}  # a piece's kind as the array functions take it
 CORE_M = 0.05  # keep-outs shrunk by this much: points surely inside (Airspace._surely_blocked)
 
 
@@ -453,34 +465,69 @@ class Airspace:
         if self.union is None or not pieces:
             return True
         m = len(pieces)
-        sx = np.fromiter((p.start.x_m for p in pieces), float, m)
-        sy = np.fromiter((p.start.y_m for p in pieces), float, m)
+        return bool(
+            self.clear_of(
+                1,
+                np.zeros(m, dtype=int),
+                np.fromiter((_SIGN[p.kind] for p in pieces), float, m),
+                np.fromiter((p.start.x_m for p in pieces), float, m),
+                np.fromiter((p.start.y_m for p in pieces), float, m),
+                np.fromiter((p.start.heading_rad for p in pieces), float, m),
+                np.fromiter((p.length_m for p in pieces), float, m),
+                np.fromiter((p.radius_m for p in pieces), float, m),
+            )[0]
+        )
+
+    def clear_of(
+        self,
+        n_flights: int,
+        owner: np.ndarray,
+        sign: np.ndarray,
+        x0: np.ndarray,
+        y0: np.ndarray,
+        h0: np.ndarray,
+        length: np.ndarray,
+        radius: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`pieces_clear` of many flights at once, their pieces given as
+        arrays as for :meth:`surely_blocked_of`: one bulk call per geometry
+        operation instead of one per flight."""
+        out = np.ones(n_flights, dtype=bool)
+        if self.union is None or len(owner) == 0:
+            return out
         # every point of a piece lies within its length of its start
-        reach = np.fromiter((p.length_m for p in pieces), float, m) + self.inner_margin_m + 1.0
-        near = self._near(sx, sy, reach)
+        near = self._near(x0, y0, length + self.inner_margin_m + 1.0)
         if not near.any():
-            return True
-        straight = [p for p, n in zip(pieces, near, strict=True) if n and p.kind == "S"]
-        arcs = [p for p, n in zip(pieces, near, strict=True) if n and p.kind != "S"]
-        v = _arc_vertices(arcs) if arcs else None
-        if straight:
-            ends = [p.end().xy for p in straight]
-            segs = shapely.linestrings(np.stack([[p.start.xy for p in straight], ends], axis=1))
+            return out
+        line = near & (sign == 0.0)
+        if line.any():
+            x, y, h, s = x0[line], y0[line], h0[line], length[line]
+            segs = shapely.linestrings(
+                np.stack(
+                    [
+                        np.stack([x, y], axis=1),
+                        np.stack([x + s * np.cos(h), y + s * np.sin(h)], axis=1),
+                    ],
+                    axis=1,
+                )
+            )
             hit = shapely.intersects(segs, self.union)
-            if (
-                hit.any()
-                and (shapely.length(shapely.intersection(segs[hit], self.union)) >= 1e-6).any()
-            ):
-                return False
-        if arcs:
-            bands = _arc_bands(arcs, self.inner_margin_m, v)
+            if hit.any():
+                inside = shapely.length(shapely.intersection(segs[hit], self.union))
+                out[owner[line][hit][inside >= 1e-6]] = False
+        arc = near & (sign != 0.0)
+        if arc.any():
+            v = _arc_vertices_of(x0[arc], y0[arc], h0[arc], length[arc], radius[arc], sign[arc])
+            bands = _arc_bands(v, self.inner_margin_m)
             hit = shapely.intersects(bands, self.union)
             if hit.any():
                 inside = shapely.intersection(bands[hit], self.union)
                 if self.inner_margin_m <= 0.0:
-                    return not (shapely.length(inside) >= 1e-6).any()
-                return not (shapely.area(inside) > 1e-6).any()
-        return True
+                    blocked = shapely.length(inside) >= 1e-6
+                else:
+                    blocked = shapely.area(inside) > 1e-6
+                out[owner[arc][hit][blocked]] = False
+        return out
 
     def surely_blocked(self, flights: Sequence[Sequence[Piece]]) -> np.ndarray:
         """For each flight (a list of pieces), True if a point well inside one
@@ -855,10 +902,38 @@ class Airspace:
         surely = self.surely_blocked_of(
             len(batch.pair), number, sign, x, y, h, length, np.full(len(number), radius_m)
         )
+        # each pair's shortest word not surely blocked is the one a query asks
+        # about first: check them all in one batch, and keep what is found
+        asked: list[tuple[list, int]] = []
+        numbers: list[int] = []  # of those words in the batch
         at = 0
         for (a, b), paths in zip(new, words, strict=True):
-            self._pair_cache[(a, b, radius_m)] = [paths, 0, None, surely[at : at + len(paths)]]
+            entry = [paths, 0, None, surely[at : at + len(paths)]]
+            self._pair_cache[(a, b, radius_m)] = entry
+            free = np.flatnonzero(~entry[3])
+            if len(free):
+                asked.append((entry, int(free[0])))
+                numbers.append(at + int(free[0]))
             at += len(paths)
+        if not asked:
+            return
+        wanted = np.asarray(numbers)
+        mine = np.isin(number, wanted)
+        clear = self.clear_of(
+            len(asked),
+            np.searchsorted(wanted, number[mine]),
+            sign[mine],
+            x[mine],
+            y[mine],
+            h[mine],
+            length[mine],
+            np.full(int(mine.sum()), radius_m),
+        )
+        for (entry, k), ok in zip(asked, clear.tolist(), strict=True):
+            if ok:  # the shortest clear word: the answer to every query of the pair
+                entry[1], entry[2] = k, entry[0][k]
+            else:  # blocked after all: the queries go on to the next word
+                entry[3][k] = True
 
     def _pair_dubins(
         self, start: Pose, end: Pose, radius_m: float, below_m: float
@@ -869,10 +944,9 @@ class Airspace:
         of length, only as far as a query's bound needs."""
         key = (start, end, radius_m)
         entry = self._pair_cache.get(key)
-        if entry is None:  # [words by length, how many are known blocked, the clear one]
-            paths = dubins_paths(start, end, radius_m)
-            surely = self.surely_blocked([p.pieces() for p in paths])
-            entry = self._pair_cache[key] = [paths, 0, None, surely]
+        if entry is None:  # [words by length, how many are known blocked, the clear one, blocked]
+            self.prepare_pairs([(start, end)], radius_m)
+            entry = self._pair_cache[key]
         paths, checked, clear, surely = entry
         if clear is not None:
             return clear if clear.length_m < below_m else None

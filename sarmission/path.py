@@ -357,10 +357,10 @@ def _bent_join(
         if best is not None and extra + floor_m >= best[0]:
             break
         if n >= prepared:
-            # the direct Dubins words of the next combos in one batch (most
-            # searches stop after a few dozen)
+            # the Dubins pairs of the next combos' transits in one batch
+            # (most searches stop after a few dozen)
             prepared = n + BENT_BATCH
-            air.prepare_pairs([(c[1], c[3]) for c in combos[n:prepared]], radius_m)
+            air.prepare_transits([(c[1], c[3]) for c in combos[n:prepared]], radius_m)
         if (
             best is not None
             and (before is None or pa is a0)

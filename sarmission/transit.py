@@ -702,20 +702,7 @@ class Airspace:
             best, best_len = direct.pieces(), direct.length_m
             if self.segment_clear(a_xy, b_xy):
                 return best  # nothing in the way: the Dubins path is the answer
-        growths = sorted(
-            {
-                radius_m + self.inner_margin_m + 1.0,
-                0.5 * radius_m + self.inner_margin_m + 1.0,
-                self.inner_margin_m + 1.0,
-            }
-        )
-        last_error: PlanningError | None = None
-        routes: list[list[XY]] = []
-        for growth in growths:
-            try:
-                routes.append(self.graph(growth).shortest_path(a_xy, b_xy))
-            except PlanningError as exc:
-                last_error = exc
+        routes, last_error = self._routes(a_xy, b_xy, radius_m)
         # the legs of every polyline flown below, solved in one batch
         layered = [
             self._layers(start, end, [(float(x), float(y)) for x, y in c], radius_m, False)
@@ -754,6 +741,46 @@ class Airspace:
                 "or the zone margins",
             )
         return best
+
+    def _routes(
+        self, a_xy: XY, b_xy: XY, radius_m: float
+    ) -> tuple[list[list[XY]], PlanningError | None]:
+        """The shortest visibility polylines from ``a_xy`` to ``b_xy`` round the
+        keep-outs grown by r, r/2 and the inner margin (each plus a metre), and
+        the error of the last growth that has none."""
+        growths = sorted(
+            {
+                radius_m + self.inner_margin_m + 1.0,
+                0.5 * radius_m + self.inner_margin_m + 1.0,
+                self.inner_margin_m + 1.0,
+            }
+        )
+        last_error: PlanningError | None = None
+        routes: list[list[XY]] = []
+        for growth in growths:
+            try:
+                routes.append(self.graph(growth).shortest_path(a_xy, b_xy))
+            except PlanningError as exc:
+                last_error = exc
+        return routes, last_error
+
+    def prepare_transits(self, queries: Sequence[tuple[Pose, Pose]], radius_m: float) -> None:
+        """Solve in one batch the Dubins pairs :meth:`transit` asks about first
+        for each pose pair of ``queries``: its direct flight and the legs of
+        its flights through the corners of the visibility polylines (the
+        per-call cost of the bulk geometry is what a query at a time pays)."""
+        pairs: list[tuple[Pose, Pose]] = []
+        around: dict[tuple[XY, XY], list[list[XY]]] = {}  # the polylines, per end points
+        for start, end in queries:
+            a, b = start.xy, end.xy
+            pairs.append((start, end))
+            if (a, b) not in around:
+                blocked = not (self.contains(a) or self.contains(b) or self.segment_clear(a, b))
+                around[(a, b)] = self._routes(a, b, radius_m)[0] if blocked else []
+            for c in around[(a, b)]:
+                pts = [(float(x), float(y)) for x, y in c]
+                pairs += _layer_pairs(self._layers(start, end, pts, radius_m, False), 0)
+        self.prepare_pairs(pairs, radius_m)
 
     def _end_options(
         self, p: Pose | XY, other: XY, radius_m: float, at_start: bool

@@ -370,6 +370,7 @@ def _arc_bands(v: _ArcVertices, inner_m: float) -> np.ndarray:
 
 
 _SIGN = {"L": 1.0, "R": -1.0, "S": 0.0}  # a piece's kind as the array functions take it
+_FIRST_EVERY = 12  # surely_blocked_of tests every this many points before the rest
 CORE_M = 0.05  # keep-outs shrunk by this much: points surely inside (Airspace._surely_blocked)
 
 
@@ -619,10 +620,12 @@ class Airspace:
             return out
         x, y, owner = np.concatenate(xs), np.concatenate(ys), np.concatenate(owners)
         minx, miny, maxx, maxy = self._core_bounds
-        box = (x >= minx) & (x <= maxx) & (y >= miny) & (y <= maxy)
-        if box.any():
-            hit = shapely.contains_xy(self._core, x[box], y[box])
-            out[owner[box][hit]] = True
+        box = np.flatnonzero((x >= minx) & (x <= maxx) & (y >= miny) & (y <= maxy))
+        # every few points first: the flights they find blocked need no more
+        for pick in (box[::_FIRST_EVERY], box):
+            pick = pick[~out[owner[pick]]]
+            if len(pick):
+                out[owner[pick[shapely.contains_xy(self._core, x[pick], y[pick])]]] = True
         return out
 
     def _near(self, x: np.ndarray, y: np.ndarray, reach_m: np.ndarray) -> np.ndarray:
@@ -703,18 +706,20 @@ class Airspace:
             if self.segment_clear(a_xy, b_xy):
                 return best  # nothing in the way: the Dubins path is the answer
         routes, last_error = self._routes(a_xy, b_xy, radius_m)
-        # the legs of every polyline flown below, solved in one batch
+        # a flight through the corners is at least as long as their polyline
+        near = [(c, _polyline_m(c)) for c in routes]
+        near = [(c, m) for c, m in near if m <= best_len + 1e-6]
+        # each corner at its bisector heading (see _through_corners); the legs
+        # of every polyline solved in one batch
         layered = [
-            self._layers(start, end, [(float(x), float(y)) for x, y in c], radius_m, False)
-            for c in routes
-            if _polyline_m(c) <= best_len + 1e-6
+            (m, self._layers(start, end, [(float(x), float(y)) for x, y in c], radius_m, False))
+            for c, m in near
         ]
-        self.prepare_pairs([p for layers in layered for p in _layer_pairs(layers, 0)], radius_m)
-        for corners in routes:
-            # a flight through the corners is at least as long as their polyline
-            if _polyline_m(corners) > best_len + 1e-6:
+        self.prepare_pairs([p for _, layers in layered for p in _layer_pairs(layers, 0)], radius_m)
+        for polyline_m, layers in layered:
+            if polyline_m > best_len + 1e-6:
                 continue
-            pieces = self._through_corners(start, end, corners, radius_m, full=False)
+            pieces = self._fly_layers(layers, radius_m, max_skip=0)
             if pieces is not None and sum(p.length_m for p in pieces) < best_len:
                 best, best_len = pieces, sum(p.length_m for p in pieces)
         if best is None and self._escapes(start, radius_m) and self._escapes(end, radius_m, True):

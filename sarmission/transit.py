@@ -370,6 +370,25 @@ def _arc_bands(v: _ArcVertices, inner_m: float) -> np.ndarray:
 
 
 _SIGN = {"L": 1.0, "R": -1.0, "S": 0.0}  # a piece's kind as the array functions take it
+
+
+def _piece_arrays(flights: Sequence[Sequence[Piece]]) -> tuple[np.ndarray, ...]:
+    """The pieces of ``flights`` as the array functions take them: (flight
+    number, sign (1 L, -1 R, 0 S), start x, y, heading, length, radius), one
+    entry per piece."""
+    pieces = [(i, p) for i, f in enumerate(flights) for p in f]
+    m = len(pieces)
+    return (
+        np.fromiter((i for i, _ in pieces), int, m),
+        np.fromiter((_SIGN[p.kind] for _, p in pieces), float, m),
+        np.fromiter((p.start.x_m for _, p in pieces), float, m),
+        np.fromiter((p.start.y_m for _, p in pieces), float, m),
+        np.fromiter((p.start.heading_rad for _, p in pieces), float, m),
+        np.fromiter((p.length_m for _, p in pieces), float, m),
+        np.fromiter((p.radius_m for _, p in pieces), float, m),
+    )
+
+
 _FIRST_EVERY = 12  # surely_blocked_of tests every this many points before the rest
 CORE_M = 0.05  # keep-outs shrunk by this much: points surely inside (Airspace._surely_blocked)
 
@@ -465,19 +484,7 @@ class Airspace:
         of every keep-out interior."""
         if self.union is None or not pieces:
             return True
-        m = len(pieces)
-        return bool(
-            self.clear_of(
-                1,
-                np.zeros(m, dtype=int),
-                np.fromiter((_SIGN[p.kind] for p in pieces), float, m),
-                np.fromiter((p.start.x_m for p in pieces), float, m),
-                np.fromiter((p.start.y_m for p in pieces), float, m),
-                np.fromiter((p.start.heading_rad for p in pieces), float, m),
-                np.fromiter((p.length_m for p in pieces), float, m),
-                np.fromiter((p.radius_m for p in pieces), float, m),
-            )[0]
-        )
+        return bool(self.clear_of(1, *_piece_arrays([pieces]))[0])
 
     def clear_of(
         self,
@@ -545,22 +552,7 @@ class Airspace:
         """
         if self._core is None or not flights:
             return np.zeros(len(flights), dtype=bool)
-        pieces = [(i, p) for i, f in enumerate(flights) for p in f]
-        m = len(pieces)
-        return self.surely_blocked_of(
-            len(flights),
-            np.fromiter((i for i, _ in pieces), int, m),
-            np.fromiter(
-                (0.0 if p.kind == "S" else 1.0 if p.kind == "L" else -1.0 for _, p in pieces),
-                float,
-                m,
-            ),
-            np.fromiter((p.start.x_m for _, p in pieces), float, m),
-            np.fromiter((p.start.y_m for _, p in pieces), float, m),
-            np.fromiter((p.start.heading_rad for _, p in pieces), float, m),
-            np.fromiter((p.length_m for _, p in pieces), float, m),
-            np.fromiter((p.radius_m for _, p in pieces), float, m),
-        )
+        return self.surely_blocked_of(len(flights), *_piece_arrays(flights))
 
     def surely_blocked_of(
         self,
@@ -935,37 +927,43 @@ class Airspace:
             len(batch.pair), number, sign, x, y, h, length, np.full(len(number), radius_m)
         )
         # each pair's shortest word not surely blocked is the one a query asks
-        # about first: check them all in one batch, and keep what is found
-        asked: list[tuple[list, int]] = []
-        numbers: list[int] = []  # of those words in the batch
+        # about first: check them all in one batch, and keep what is found;
+        # where it is blocked after all, the next word in another batch, until
+        # each pair has its shortest clear word or none
+        pending: list[tuple[list, int]] = []  # (cache entry, its first word's number)
         at = 0
         for (a, b), paths in zip(new, words, strict=True):
             entry = [paths, 0, None, surely[at : at + len(paths)]]
             self._pair_cache[(a, b, radius_m)] = entry
-            free = np.flatnonzero(~entry[3])
-            if len(free):
-                asked.append((entry, int(free[0])))
-                numbers.append(at + int(free[0]))
+            pending.append((entry, at))
             at += len(paths)
-        if not asked:
-            return
-        wanted = np.asarray(numbers)
-        mine = np.isin(number, wanted)
-        clear = self.clear_of(
-            len(asked),
-            np.searchsorted(wanted, number[mine]),
-            sign[mine],
-            x[mine],
-            y[mine],
-            h[mine],
-            length[mine],
-            np.full(int(mine.sum()), radius_m),
-        )
-        for (entry, k), ok in zip(asked, clear.tolist(), strict=True):
-            if ok:  # the shortest clear word: the answer to every query of the pair
-                entry[1], entry[2] = k, entry[0][k]
-            else:  # blocked after all: the queries go on to the next word
-                entry[3][k] = True
+        while pending:
+            asked = []
+            for entry, at in pending:
+                free = np.flatnonzero(~entry[3])
+                if len(free):
+                    asked.append((entry, at, int(free[0])))
+            if not asked:
+                break
+            wanted = np.fromiter((at + k for _, at, k in asked), int, len(asked))
+            mine = np.isin(number, wanted)
+            clear = self.clear_of(
+                len(asked),
+                np.searchsorted(wanted, number[mine]),
+                sign[mine],
+                x[mine],
+                y[mine],
+                h[mine],
+                length[mine],
+                np.full(int(mine.sum()), radius_m),
+            )
+            pending = []
+            for (entry, at, k), ok in zip(asked, clear.tolist(), strict=True):
+                if ok:  # the shortest clear word: the answer to every query of the pair
+                    entry[1], entry[2] = k, entry[0][k]
+                else:  # blocked after all: the queries go on to the next word
+                    entry[3][k] = True
+                    pending.append((entry, at))
 
     def _pair_dubins(
         self, start: Pose, end: Pose, radius_m: float, below_m: float
@@ -1026,7 +1024,8 @@ class Airspace:
                     probes.append(
                         first + [Piece(turn_start, kind, 0.5 * math.pi * radius_m, radius_m)]
                     )
-            self._escape_cache[key] = any(self.pieces_clear(pr) for pr in probes)
+            # all probes in one batch
+            self._escape_cache[key] = bool(self.clear_of(len(probes), *_piece_arrays(probes)).any())
         return self._escape_cache[key]
 
     def _layers(

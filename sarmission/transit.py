@@ -80,7 +80,7 @@ TANGENT_SLACK = 1.01  # an edge may cut this many times its corner's band into t
 TANGENT_SLACK_CAP_M = 1.0  # ... but never more than this in a graph of over EXACT_CORNERS
 EXACT_CORNERS = 1_000
 _PAIR_BLOCK_ROWS = 256
-_CORE_SAMPLES = 7  # points per segment tested against the zones' core before GEOS's touches  # corners whose pairs are screened at once
+_CORE_SAMPLES = 3  # points per segment tested against the zones' core before GEOS's touches  # corners whose pairs are screened at once
 
 
 def _pairs_from(i0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -134,6 +134,7 @@ class TransitGraph:
         if self._adjacency is None:
             n = len(self.nodes)
             adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+            edges: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
             pts = self._pts
             # how deep an edge may cut into a corner's pushed-out ring: the
             # band between that corner and the zone it was pushed out from
@@ -153,10 +154,15 @@ class TransitGraph:
                 i, j = i[tangent], j[tangent]
                 ok = self._visible_many(pts[i], pts[j])
                 i, j = i[ok], j[ok]
-                d = np.hypot(*(pts[i] - pts[j]).T)
-                for a, b, dist in zip(i.tolist(), j.tolist(), d.tolist(), strict=True):
-                    adj[a].append((b, dist))
-                    adj[b].append((a, dist))
+                edges.append((i, j, np.hypot(*(pts[i] - pts[j]).T)))
+            # each corner's edges in the order of the corner at the other end
+            if edges:
+                i, j, d = (np.concatenate(e) for e in zip(*edges, strict=True))
+                src, dst, dist = np.concatenate([i, j]), np.concatenate([j, i]), np.tile(d, 2)
+                order = np.lexsort((dst, src))
+                bounds = np.searchsorted(src[order], np.arange(n + 1)).tolist()
+                pairs = list(zip(dst[order].tolist(), dist[order].tolist(), strict=True))
+                adj = [pairs[bounds[k] : bounds[k + 1]] for k in range(n)]
             self._adjacency = adj
         return self._adjacency
 

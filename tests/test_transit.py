@@ -303,3 +303,38 @@ def test_large_graphs_keep_the_pushed_out_ring(monkeypatch):
         assert want - 1e-6 <= got <= want * 1.005
         longer += got > want + 1e-6
     assert longer > 0  # the cap does change some transits: the test sees the capped graph
+
+
+# round the zones, where the shortest words graze them
+pose = st.builds(Pose, st.floats(-1200, 1800), st.floats(-1200, 1800), st.floats(-math.pi, math.pi))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    pairs=st.lists(st.tuples(pose, pose), min_size=1, max_size=20),
+    radius=st.floats(50, 800),
+    inner=st.sampled_from([0.0, 30.0]),
+)
+# a straight 1 cm inside the box's edge: blocked, yet not surely (the core
+# is 5 cm in), so the answer is a longer word
+@example(pairs=[(Pose(800, -399.99, 0), Pose(1600, -399.99, 0))], radius=200.0, inner=0.0)
+@example(pairs=[(Pose(800, -399.99, 0), Pose(1600, -399.99, 0))], radius=200.0, inner=30.0)
+def test_batched_pairs_answer_as_the_words_one_by_one(pairs, radius, inner):
+    """prepare_pairs solves and checks many pairs in batches; each pair's
+    answer is still its shortest word that pieces_clear passes."""
+    zones = [Point(0, 0).buffer(700), box(900, -400, 1500, 1200)]
+    air = Airspace(zones, inner_margin_m=inner)
+    air.prepare_pairs(pairs, radius)
+    for a, b in pairs:
+        want = next((p for p in dubins_paths(a, b, radius) if air.pieces_clear(p.pieces())), None)
+        assert air.best_dubins([a], [b], radius) == want
+    # and the many-to-many query: the shortest of them, the first on a tie
+    starts, ends = [a for a, _ in pairs[:4]], [b for _, b in pairs[:4]]
+    found = Airspace(zones, inner_margin_m=inner).best_dubins(starts, ends, radius)
+    options = [
+        next((p for p in dubins_paths(s, e, radius) if air.pieces_clear(p.pieces())), None)
+        for s in starts
+        for e in ends
+    ]
+    options = [p for p in options if p is not None]
+    assert found == (min(options, key=lambda p: p.length_m) if options else None)

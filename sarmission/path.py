@@ -493,6 +493,7 @@ def _bent(
     return best
 
 
+ROOM_BATCH = 64  # combos of a join kept out of the room whose transits are prepared at once
 PULL_STEPS = 8  # a lane end beside a zone is pulled back in steps of r_s / 8, up to r_s
 
 
@@ -537,7 +538,19 @@ def _join_with_room(
     tails = _lane_starts(air, roomy, stations, i + 1, pull_max_m)
     combos = sorted(((da + db, pa, pb) for da, pa in leads for db, pb in tails), key=lambda c: c[0])
     first = None  # the first clear join, should none leave the one-cell lane clear
-    for _, pa, pb in combos:
+    prepared = 0
+    for n, (_, pa, pb) in enumerate(combos):
+        if n >= prepared:
+            # the Dubins pairs of the next combos' transits in one batch
+            prepared = n + ROOM_BATCH
+            roomy.prepare_transits(
+                [
+                    (qa, qb)
+                    for _, qa, qb in combos[n:prepared]
+                    if not (roomy.contains(qa.xy) or roomy.contains(qb.xy))
+                ],
+                radius_m,
+            )
         if roomy.contains(pa.xy) or roomy.contains(pb.xy):
             continue
         try:
@@ -571,7 +584,9 @@ def _lane_starts(
 
 def _leaves(air: Airspace, pose: Pose, ends: list[Pose], radius_m: float) -> bool:
     """Some transit from ``pose`` to one of ``ends`` is clear of ``air``."""
-    for q in ends:
+    for n, q in enumerate(ends):
+        if n % ROOM_BATCH == 0:  # the next ends' transits prepared in one batch
+            air.prepare_transits([(pose, e) for e in ends[n : n + ROOM_BATCH]], radius_m)
         try:
             air.transit(pose, q, radius_m, last_resort=False)
         except PlanningError:

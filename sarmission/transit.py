@@ -123,6 +123,7 @@ class TransitGraph:
         self._after = np.asarray(after, dtype=float).reshape(-1, 2)
         self._vis_cache: dict[tuple[XY, bool], np.ndarray] = {}
         self._path_cache: dict[tuple[XY, XY], list[XY] | PlanningError] = {}
+        self._tree_cache: dict[XY, tuple[list[int], list[float], list[int]]] = {}
         self._adjacency: list[list[tuple[int, float]]] | None = None
 
     @property
@@ -246,45 +247,69 @@ class TransitGraph:
                 )
         if self.is_clear(a, b):
             return [tuple(a), tuple(b)]
-        n = len(self.nodes)
-        from_a = self._node_visibility((float(a[0]), float(a[1])), towards=False)
+        order, dist, prev = self._settled_from((float(a[0]), float(a[1])))
         to_b = self._node_visibility((float(b[0]), float(b[1])), towards=True)
-        start, goal = n, n + 1
-        adj = self._adj  # found once here, not per node popped
-        dist = {start: 0.0}
-        prev: dict[int, int] = {}
-        heap = [(0.0, start)]
-        done: set[int] = set()
-        while heap:
-            d, u = heapq.heappop(heap)
-            if u in done:
-                continue
-            done.add(u)
-            if u == goal:
-                break
-            if u == start:
-                edges = [(int(k), math.dist(a, self.nodes[k])) for k in np.nonzero(from_a)[0]]
-            else:
-                edges = adj[u]
-                if to_b[u]:
-                    edges = [*edges, (goal, math.dist(self.nodes[u], b))]
-            for v, w in edges:
-                nd = d + w
-                if nd < dist.get(v, math.inf):
-                    dist[v] = nd
-                    prev[v] = u
-                    heapq.heappush(heap, (nd, v))
-        if goal not in dist:
+        # the goal's last leg from the first corner (in the order Dijkstra
+        # settles them) that gives it its shortest distance: what a search
+        # for this goal alone finds (no corner settled after the goal could
+        # shorten it, each being at least as far from the start)
+        best, last = math.inf, -1
+        nodes = self.nodes
+        for u in order:
+            if to_b[u]:
+                nd = dist[u] + math.dist(nodes[u], b)
+                if nd < best:
+                    best, last = nd, u
+        if last < 0:
             raise PlanningError(
                 f"no zone-free transit from ({a[0]:.0f}, {a[1]:.0f}) to ({b[0]:.0f}, {b[1]:.0f}) m",
                 "the no-fly zones close off the way; reduce their margins",
             )
         out = [tuple(b)]
-        u = goal
-        while u != start:
+        u = last
+        while u >= 0:
+            out.append(nodes[u])
             u = prev[u]
-            out.append(tuple(a) if u == start else self.nodes[u])
+        out.append(tuple(a))
         return out[::-1]
+
+    def _settled_from(self, a: XY) -> tuple[list[int], list[float], list[int]]:
+        """Dijkstra from ``a`` over the corners it sees and the graph's edges,
+        to every corner: (the corners in the order they are settled, their
+        distances, the corner before each, -1 for ``a``); kept per point, as
+        a transit's start recurs with many ends."""
+        found = self._tree_cache.get(a)
+        if found is not None:
+            return found
+        n = len(self.nodes)
+        from_a = self._node_visibility(a, towards=False)
+        adj = self._adj  # found once here, not per node popped
+        inf = math.inf
+        dist = [inf] * n
+        prev = [-1] * n
+        done = [False] * n
+        heap: list[tuple[float, int]] = []
+        for k in np.flatnonzero(from_a).tolist():
+            d = math.dist(a, self.nodes[k])
+            if d < dist[k]:
+                dist[k] = d
+                heapq.heappush(heap, (d, k))
+        order: list[int] = []
+        pop, push = heapq.heappop, heapq.heappush
+        while heap:
+            d, u = pop(heap)
+            if done[u]:
+                continue
+            done[u] = True
+            order.append(u)
+            for v, w in adj[u]:
+                nd = d + w
+                if nd < dist[v]:
+                    dist[v] = nd
+                    prev[v] = u
+                    push(heap, (nd, v))
+        found = self._tree_cache[a] = (order, dist, prev)
+        return found
 
     def distance_m(self, a: XY, b: XY) -> float:
         path = self.shortest_path(a, b)

@@ -123,7 +123,7 @@ class TransitGraph:
         self._after = np.asarray(after, dtype=float).reshape(-1, 2)
         self._vis_cache: dict[tuple[XY, bool], np.ndarray] = {}
         self._path_cache: dict[tuple[XY, XY], list[XY] | PlanningError] = {}
-        self._tree_cache: dict[XY, tuple[list[int], list[float], list[int]]] = {}
+        self._searches: dict[XY, _Dijkstra] = {}
         self._adjacency: list[list[tuple[int, float]]] | None = None
 
     @property
@@ -247,19 +247,25 @@ class TransitGraph:
                 )
         if self.is_clear(a, b):
             return [tuple(a), tuple(b)]
-        order, dist, prev = self._settled_from((float(a[0]), float(a[1])))
+        search = self._search_from((float(a[0]), float(a[1])))
         to_b = self._node_visibility((float(b[0]), float(b[1])), towards=True)
         # the goal's last leg from the first corner (in the order Dijkstra
-        # settles them) that gives it its shortest distance: what a search
-        # for this goal alone finds (no corner settled after the goal could
-        # shorten it, each being at least as far from the start)
+        # settles them) that gives it its shortest distance, the corners
+        # settled as far as needed: what a search for this goal alone finds
+        # (no corner settled later could shorten it, each being at least as
+        # far from the start)
         best, last = math.inf, -1
-        nodes = self.nodes
-        for u in order:
-            if to_b[u]:
-                nd = dist[u] + math.dist(nodes[u], b)
-                if nd < best:
-                    best, last = nd, u
+        nodes, order, dist = self.nodes, search.order, search.dist
+        seen = 0
+        while True:
+            for u in order[seen:]:
+                if to_b[u]:
+                    nd = dist[u] + math.dist(nodes[u], b)
+                    if nd < best:
+                        best, last = nd, u
+            seen = len(order)
+            if not search.settle_below(best):
+                break
         if last < 0:
             raise PlanningError(
                 f"no zone-free transit from ({a[0]:.0f}, {a[1]:.0f}) to ({b[0]:.0f}, {b[1]:.0f}) m",
@@ -269,51 +275,65 @@ class TransitGraph:
         u = last
         while u >= 0:
             out.append(nodes[u])
-            u = prev[u]
+            u = search.prev[u]
         out.append(tuple(a))
         return out[::-1]
 
-    def _settled_from(self, a: XY) -> tuple[list[int], list[float], list[int]]:
+    def _search_from(self, a: XY) -> _Dijkstra:
         """Dijkstra from ``a`` over the corners it sees and the graph's edges,
-        to every corner: (the corners in the order they are settled, their
-        distances, the corner before each, -1 for ``a``); kept per point, as
-        a transit's start recurs with many ends."""
-        found = self._tree_cache.get(a)
-        if found is not None:
-            return found
-        n = len(self.nodes)
-        from_a = self._node_visibility(a, towards=False)
-        adj = self._adj  # found once here, not per node popped
-        inf = math.inf
-        dist = [inf] * n
-        prev = [-1] * n
-        done = [False] * n
-        heap: list[tuple[float, int]] = []
-        for k in np.flatnonzero(from_a).tolist():
-            d = math.dist(a, self.nodes[k])
-            if d < dist[k]:
-                dist[k] = d
-                heapq.heappush(heap, (d, k))
-        order: list[int] = []
-        pop, push = heapq.heappop, heapq.heappush
-        while heap:
-            d, u = pop(heap)
-            if done[u]:
-                continue
-            done[u] = True
-            order.append(u)
-            for v, w in adj[u]:
-                nd = d + w
-                if nd < dist[v]:
-                    dist[v] = nd
-                    prev[v] = u
-                    push(heap, (nd, v))
-        found = self._tree_cache[a] = (order, dist, prev)
-        return found
+        kept per point and resumed as far as each end needs: a transit's
+        start recurs with many ends."""
+        search = self._searches.get(a)
+        if search is None:
+            from_a = self._node_visibility(a, towards=False)
+            first = [(k, math.dist(a, self.nodes[k])) for k in np.flatnonzero(from_a).tolist()]
+            search = self._searches[a] = _Dijkstra(self._adj, len(self.nodes), first)
+        return search
 
     def distance_m(self, a: XY, b: XY) -> float:
         path = self.shortest_path(a, b)
         return float(LineString(path).length) if len(path) > 1 else 0.0
+
+
+class _Dijkstra:
+    """A shortest-path search over a graph's corners from one start, settled
+    a corner at a time in order of distance (ties: the lower number first),
+    resumable: ``order`` the corners settled so far, ``dist`` and ``prev``
+    (-1: the start) final for those."""
+
+    def __init__(
+        self, adj: list[list[tuple[int, float]]], n: int, first: list[tuple[int, float]]
+    ) -> None:
+        self.adj = adj
+        self.dist = [math.inf] * n
+        self.prev = [-1] * n
+        self.done = [False] * n
+        self.order: list[int] = []
+        self.heap: list[tuple[float, int]] = []
+        for k, d in first:  # the start's edges to the corners it sees
+            if d < self.dist[k]:
+                self.dist[k] = d
+                heapq.heappush(self.heap, (d, k))
+
+    def settle_below(self, limit: float) -> bool:
+        """Settle the next corner if it is nearer than ``limit``; False when
+        none is (or none is left)."""
+        heap, done = self.heap, self.done
+        while heap and done[heap[0][1]]:
+            heapq.heappop(heap)
+        if not heap or heap[0][0] >= limit:
+            return False
+        d, u = heapq.heappop(heap)
+        done[u] = True
+        self.order.append(u)
+        dist, prev = self.dist, self.prev
+        for v, w in self.adj[u]:
+            nd = d + w
+            if nd < dist[v]:
+                dist[v] = nd
+                prev[v] = u
+                heapq.heappush(heap, (nd, v))
+        return True
 
 
 # --------------------------------------------------------------------------

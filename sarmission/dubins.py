@@ -251,9 +251,11 @@ def shortest_dubins(start: Pose, end: Pose, radius_m: float) -> DubinsPath:
 #
 # The batch must give the very paths dubins_paths gives (the path stage pins
 # its output to 1e-6 m, and a last-bit change can flip a tie between words),
-# so every operation is the scalar one in the same order: numpy's sin, cos,
-# sqrt and fmod round as the math module does; its arctan2, arccos and hypot
-# may differ in the last bit, so those three call the math functions.
+# so every operation is the scalar one in the same order. numpy's sqrt and
+# fmod are exact, and its sin and cos give the math module's results (glibc's;
+# tests/test_dubins.py compares batch and scalar bit for bit); its arctan2,
+# arccos and hypot differ in the last bit (SIMD versions), so those three
+# call the math functions element by element.
 
 _SIGNS = np.array([[{"L": 1.0, "R": -1.0, "S": 0.0}[k] for k in w] for w in WORDS])
 _atan2 = np.frompyfunc(math.atan2, 2, 1)
@@ -274,7 +276,12 @@ def _wrap_pi_many(a: np.ndarray) -> np.ndarray:
 
 
 def advance_many(
-    x: np.ndarray, y: np.ndarray, h: np.ndarray, sign: np.ndarray, s_m: np.ndarray, radius_m
+    x: np.ndarray,
+    y: np.ndarray,
+    h: np.ndarray,
+    sign: np.ndarray,
+    s_m: np.ndarray,
+    radius_m: float | np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`advance` elementwise; ``sign`` is 1 (L), -1 (R) or 0 (S)."""
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -299,7 +299,7 @@ def _join(
     return list(mid)
 
 
-BENT_BATCH = 32  # combos of a bent join whose direct Dubins words are solved at once
+BENT_BATCH = 32  # combos of a bent join whose transits are prepared at once
 
 
 def _bent_join(
@@ -368,7 +368,8 @@ def _bent_join(
         ):
             # no transit is shorter than the Dubins path that ignores the
             # zones: this one cannot beat the best (the metre's millionth
-            # covers the rounding of a sum of pieces)
+            # covers the rounding of a sum of pieces; with a redone previous
+            # join, which may come out shorter, no such bound holds)
             continue
         try:
             mid = air.transit(pa, pb, radius_m, last_resort=False)
@@ -383,6 +384,10 @@ def _bent_join(
             best = (total, pa, ka, pb, kb, mid, redo)
     if best is None:
         best = _join_off_centre(air, a_lane, b_lane, radius_m, far_m, i == 0)
+    if best is None and before is not None:
+        # a one-cell lane no flight passes over at any heading (a zone a few
+        # centimetres off its centre): flown past, the way into it redone
+        best = _join_off_centre(air, a_lane, b_lane, radius_m, far_m, False, before)
     if best is None:
         raise first_error
     _, pa, ka, pb, kb, mid, redo = best
@@ -404,6 +409,7 @@ def _join_off_centre(
     radius_m: float,
     reach_m: float,
     free_a: bool,
+    before: Pose | None = None,
 ) -> tuple | None:
     """Last resort of :func:`_join`: a lane end whose centre cannot be flown
     over at any heading (a zone just ahead, closer than the turn needs) is
@@ -411,7 +417,11 @@ def _join_off_centre(
     directions, 16 headings), bent to the lane 1..3 stations on as in
     :func:`_bent`; the transit between is :meth:`Airspace.roundabout`, from all
     the lead options to all the tail options at once. Returns the ``best``
-    tuple of :func:`_join` or None."""
+    tuple of :func:`_join` or None.
+
+    ``before`` (a one-cell lane i, after the first): lane i's station is
+    what moves, each pose reached from ``before`` (the previous lane's end)
+    by a transit, which the ``best`` tuple carries as the join to redo."""
 
     def near(p: Pose, lane: list[Pose], at_end: bool) -> list[tuple[float, Pose, int]]:
         headings = [k * math.pi / 8 for k in range(16)]
@@ -436,19 +446,41 @@ def _join_off_centre(
         # the cheapest few: every option is a goal (or source) of the search
         return sorted(out, key=lambda o: o[0])[:24]
 
+    def moved(p: Pose) -> list[tuple[float, Pose, int, list[Piece] | None]]:
+        out = []
+        for d in (0.5 * reach_m, reach_m) if reach_m > 0.0 else ():
+            for j in range(8):
+                x = p.x_m + d * math.cos(j * math.pi / 4)
+                y = p.y_m + d * math.sin(j * math.pi / 4)
+                if air.contains((x, y)):
+                    continue
+                for k in range(16):
+                    q = Pose(x, y, k * math.pi / 8)
+                    if not (air._escapes(q, radius_m) and air._escapes(q, radius_m, True)):
+                        continue
+                    try:
+                        redo = air.transit(before, q, radius_m, last_resort=False)
+                    except PlanningError:
+                        continue
+                    out.append((sum(r.length_m for r in redo), q, 0, redo))
+        return sorted(out, key=lambda o: o[0])[:24]
+
     a0, b0 = a_lane[-1], b_lane[0]
-    leads = [(0.0, a0, 0)] + near(a0, a_lane, True)
+    if before is None:
+        leads = [(c, p, k, None) for c, p, k in [(0.0, a0, 0), *near(a0, a_lane, True)]]
+    else:
+        leads = moved(a0)
     tails = [(0.0, b0, 0)] + near(b0, b_lane, False)
     found = air.roundabout(
-        [(c, _Option(p)) for c, p, _ in leads],
+        [(c, _Option(p)) for c, p, _, _ in leads],
         [(c, _Option(p)) for c, p, _ in tails],
         radius_m,
     )
     if found is None:
         return None
     ia, ib, mid = found
-    (la, pa, ka), (lb, pb, kb) = leads[ia], tails[ib]
-    return (la + lb + sum(p.length_m for p in mid), pa, ka, pb, kb, mid, None)
+    (la, pa, ka, redo), (lb, pb, kb) = leads[ia], tails[ib]
+    return (la + lb + sum(p.length_m for p in mid), pa, ka, pb, kb, mid, redo)
 
 
 def _prepare_bent(

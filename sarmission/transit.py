@@ -79,8 +79,8 @@ def _tangent_at(
 TANGENT_SLACK = 1.01  # an edge may cut this many times its corner's band into the ring
 TANGENT_SLACK_CAP_M = 1.0  # ... but never more than this in a graph of over EXACT_CORNERS
 EXACT_CORNERS = 1_000
-_PAIR_BLOCK_ROWS = 256
-_CORE_SAMPLES = 3  # points per segment tested against the zones' core before GEOS's touches  # corners whose pairs are screened at once
+_PAIR_BLOCK_ROWS = 256  # corners whose pairs are screened at once
+_CORE_SAMPLES = 3  # points per segment tested against the zones' core before GEOS's touches
 
 
 def _pairs_from(i0: int, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -8,7 +8,9 @@ from shapely.geometry import LineString, Point, box
 
 from sarmission.errors import PlanningError
 from sarmission.frame import local_frame
+from sarmission.grid import build_grid
 from sarmission.path import build_path, corner_fillet_radii, search_polyline
+from sarmission.scenario import load_scenario, localize
 from sarmission.types import (
     Aircraft,
     CellRoute,
@@ -236,6 +238,21 @@ def test_cell_next_to_a_zone_turns_away_from_it():
     site = make_site(4000, 4000, 500, 200, [("c", 2000, 2000, 700, 0)])
     grid = make_grid(site)
     route = CellRoute("near", ((0, 0), (2, 2)))
+    check_path(site, grid, route, build_path(site, grid, route))
+
+
+def test_a_one_cell_lane_centimetres_from_a_zone_is_flown_past(tmp_path):
+    """The 10,000-cell UAV case: cell (68, 23)'s centre is 0.096 m outside the
+    rotated rectangle, too close for any flight over it at any heading (the arcs' strips
+    reach further), and a one-cell lane after another: the path passes it
+    within reach instead, the way into it redone."""
+    from bench.cases import Case
+
+    site = localize(load_scenario(Case(10000, "uav", True).write(tmp_path)))
+    grid = build_grid(site)
+    centre = Point(grid.center((68, 23)))
+    assert min(centre.distance(z.keep_out) for z in site.zones) == pytest.approx(0.096, abs=1e-3)
+    route = CellRoute("pos-greedy", ((67, 22), (68, 23), (73, 25), (74, 25)))
     check_path(site, grid, route, build_path(site, grid, route))
 
 

@@ -30,7 +30,7 @@ import shapely.ops
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
-from sarmission.dubins import DubinsPath, Piece, Pose, advance_xy, dubins_paths, wrap_pi
+from sarmission.dubins import DubinsPath, Piece, Pose, dubins_paths_many, wrap_pi
 from sarmission.errors import PlanningError
 
 XY = tuple[float, float]
@@ -80,6 +80,7 @@ TANGENT_SLACK = 1.01  # an edge may cut this many times its corner's band into t
 TANGENT_SLACK_CAP_M = 1.0  # ... but never more than this in a graph of over EXACT_CORNERS
 EXACT_CORNERS = 1_000
 _PAIR_BLOCK_ROWS = 256  # corners whose pairs are screened at once
+_CORE_SAMPLES = 3  # points per segment tested against the zones' core before GEOS's touches
 
 
 def _pairs_from(i0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -101,6 +102,10 @@ class TransitGraph:
         self._blocker = merged if not merged.is_empty else None
         if self._blocker is not None:
             shapely.prepare(self._blocker)
+        core = None if self._blocker is None else self._blocker.buffer(-CORE_M)
+        self._core = None if core is None or core.is_empty else core
+        if self._core is not None:
+            shapely.prepare(self._core)
         self._obstacle_array = np.array(self.obstacles, dtype=object)
         shapely.prepare(self._obstacle_array)  # the visibility tests ask of them many times
         self._tree = shapely.STRtree(self._obstacle_array)
@@ -118,6 +123,7 @@ class TransitGraph:
         self._after = np.asarray(after, dtype=float).reshape(-1, 2)
         self._vis_cache: dict[tuple[XY, bool], np.ndarray] = {}
         self._path_cache: dict[tuple[XY, XY], list[XY] | PlanningError] = {}
+        self._searches: dict[XY, _Dijkstra] = {}
         self._adjacency: list[list[tuple[int, float]]] | None = None
 
     @property
@@ -129,6 +135,7 @@ class TransitGraph:
         if self._adjacency is None:
             n = len(self.nodes)
             adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+            edges: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
             pts = self._pts
             # how deep an edge may cut into a corner's pushed-out ring: the
             # band between that corner and the zone it was pushed out from
@@ -148,10 +155,15 @@ class TransitGraph:
                 i, j = i[tangent], j[tangent]
                 ok = self._visible_many(pts[i], pts[j])
                 i, j = i[ok], j[ok]
-                d = np.hypot(*(pts[i] - pts[j]).T)
-                for a, b, dist in zip(i.tolist(), j.tolist(), d.tolist(), strict=True):
-                    adj[a].append((b, dist))
-                    adj[b].append((a, dist))
+                edges.append((i, j, np.hypot(*(pts[i] - pts[j]).T)))
+            # each corner's edges in the order of the corner at the other end
+            if edges:
+                i, j, d = (np.concatenate(e) for e in zip(*edges, strict=True))
+                src, dst, dist = np.concatenate([i, j]), np.concatenate([j, i]), np.tile(d, 2)
+                order = np.lexsort((dst, src))
+                bounds = np.searchsorted(src[order], np.arange(n + 1)).tolist()
+                pairs = list(zip(dst[order].tolist(), dist[order].tolist(), strict=True))
+                adj = [pairs[bounds[k] : bounds[k + 1]] for k in range(n)]
             self._adjacency = adj
         return self._adjacency
 
@@ -161,7 +173,19 @@ class TransitGraph:
     def _visible_many(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         if self._blocker is None or len(a) == 0:
             return np.ones(len(a), dtype=bool)
-        segs = shapely.linestrings(np.stack([a, b], axis=1))
+        visible = np.ones(len(a), dtype=bool)
+        if self._core is not None:
+            # a segment with a point well inside a zone enters it: no need to
+            # ask GEOS whether it only touches (the costly test below)
+            t = np.arange(1, _CORE_SAMPLES + 1) / (_CORE_SAMPLES + 1)
+            d = b - a
+            x = (a[:, :1] + d[:, :1] * t).ravel()
+            y = (a[:, 1:] + d[:, 1:] * t).ravel()
+            visible = ~shapely.contains_xy(self._core, x, y).reshape(len(a), -1).any(axis=1)
+        rest = np.flatnonzero(visible)
+        if len(rest) == 0:
+            return visible
+        segs = shapely.linestrings(np.stack([a[rest], b[rest]], axis=1))
         # each segment against the zones it meets; touching a zone's boundary
         # is fine, entering its interior is not
         # (the prepared zones asked first: the tree's predicate would test each
@@ -172,8 +196,7 @@ class TransitGraph:
             hit = shapely.intersects(obs, cand)
             seg_i, obs, cand = seg_i[hit], obs[hit], cand[hit]
             seg_i = seg_i[~shapely.touches(obs, cand)]
-        visible = np.ones(len(a), dtype=bool)
-        visible[seg_i] = False
+        visible[rest[seg_i]] = False
         return visible
 
     def _node_visibility(self, p: XY, towards: bool) -> np.ndarray:
@@ -224,49 +247,93 @@ class TransitGraph:
                 )
         if self.is_clear(a, b):
             return [tuple(a), tuple(b)]
-        n = len(self.nodes)
-        from_a = self._node_visibility((float(a[0]), float(a[1])), towards=False)
+        search = self._search_from((float(a[0]), float(a[1])))
         to_b = self._node_visibility((float(b[0]), float(b[1])), towards=True)
-        start, goal = n, n + 1
-        adj = self._adj  # found once here, not per node popped
-        dist = {start: 0.0}
-        prev: dict[int, int] = {}
-        heap = [(0.0, start)]
-        done: set[int] = set()
-        while heap:
-            d, u = heapq.heappop(heap)
-            if u in done:
-                continue
-            done.add(u)
-            if u == goal:
-                break
-            if u == start:
-                edges = [(int(k), math.dist(a, self.nodes[k])) for k in np.nonzero(from_a)[0]]
-            else:
-                edges = adj[u]
+        # the goal's last leg from the first corner (in the order Dijkstra
+        # settles them) that gives it its shortest distance, the corners
+        # settled as far as needed: what a search for this goal alone finds
+        # (no corner settled later could shorten it, each being at least as
+        # far from the start)
+        best, last = math.inf, -1
+        nodes, order, dist = self.nodes, search.order, search.dist
+        seen = 0
+        while True:
+            for u in order[seen:]:
                 if to_b[u]:
-                    edges = [*edges, (goal, math.dist(self.nodes[u], b))]
-            for v, w in edges:
-                nd = d + w
-                if nd < dist.get(v, math.inf):
-                    dist[v] = nd
-                    prev[v] = u
-                    heapq.heappush(heap, (nd, v))
-        if goal not in dist:
+                    nd = dist[u] + math.dist(nodes[u], b)
+                    if nd < best:
+                        best, last = nd, u
+            seen = len(order)
+            if not search.settle_below(best):
+                break
+        if last < 0:
             raise PlanningError(
                 f"no zone-free transit from ({a[0]:.0f}, {a[1]:.0f}) to ({b[0]:.0f}, {b[1]:.0f}) m",
                 "the no-fly zones close off the way; reduce their margins",
             )
         out = [tuple(b)]
-        u = goal
-        while u != start:
-            u = prev[u]
-            out.append(tuple(a) if u == start else self.nodes[u])
+        u = last
+        while u >= 0:
+            out.append(nodes[u])
+            u = search.prev[u]
+        out.append(tuple(a))
         return out[::-1]
+
+    def _search_from(self, a: XY) -> _Dijkstra:
+        """Dijkstra from ``a`` over the corners it sees and the graph's edges,
+        kept per point and resumed as far as each end needs: a transit's
+        start recurs with many ends."""
+        search = self._searches.get(a)
+        if search is None:
+            from_a = self._node_visibility(a, towards=False)
+            first = [(k, math.dist(a, self.nodes[k])) for k in np.flatnonzero(from_a).tolist()]
+            search = self._searches[a] = _Dijkstra(self._adj, len(self.nodes), first)
+        return search
 
     def distance_m(self, a: XY, b: XY) -> float:
         path = self.shortest_path(a, b)
         return float(LineString(path).length) if len(path) > 1 else 0.0
+
+
+class _Dijkstra:
+    """A shortest-path search over a graph's corners from one start, settled
+    a corner at a time in order of distance (ties: the lower number first),
+    resumable: ``order`` the corners settled so far, ``dist`` and ``prev``
+    (-1: the start) final for those."""
+
+    def __init__(
+        self, adj: list[list[tuple[int, float]]], n: int, first: list[tuple[int, float]]
+    ) -> None:
+        self.adj = adj
+        self.dist = [math.inf] * n
+        self.prev = [-1] * n
+        self.done = [False] * n
+        self.order: list[int] = []
+        self.heap: list[tuple[float, int]] = []
+        for k, d in first:  # the start's edges to the corners it sees
+            if d < self.dist[k]:
+                self.dist[k] = d
+                heapq.heappush(self.heap, (d, k))
+
+    def settle_below(self, limit: float) -> bool:
+        """Settle the next corner if it is nearer than ``limit``; False when
+        none is (or none is left)."""
+        heap, done = self.heap, self.done
+        while heap and done[heap[0][1]]:
+            heapq.heappop(heap)
+        if not heap or heap[0][0] >= limit:
+            return False
+        d, u = heapq.heappop(heap)
+        done[u] = True
+        self.order.append(u)
+        dist, prev = self.dist, self.prev
+        for v, w in self.adj[u]:
+            nd = d + w
+            if nd < dist[v]:
+                dist[v] = nd
+                prev[v] = u
+                heapq.heappush(heap, (nd, v))
+        return True
 
 
 # --------------------------------------------------------------------------
@@ -292,12 +359,27 @@ class _ArcVertices:
 
 def _arc_vertices(pieces: Sequence[Piece]) -> _ArcVertices:
     m = len(pieces)
-    x0 = np.fromiter((p.start.x_m for p in pieces), float, m)
-    y0 = np.fromiter((p.start.y_m for p in pieces), float, m)
-    h0 = np.fromiter((p.start.heading_rad for p in pieces), float, m)
-    length = np.fromiter((p.length_m for p in pieces), float, m)
-    radius = np.fromiter((p.radius_m for p in pieces), float, m)
-    sign = np.fromiter((1.0 if p.kind == "L" else -1.0 for p in pieces), float, m)
+    return _arc_vertices_of(
+        np.fromiter((p.start.x_m for p in pieces), float, m),
+        np.fromiter((p.start.y_m for p in pieces), float, m),
+        np.fromiter((p.start.heading_rad for p in pieces), float, m),
+        np.fromiter((p.length_m for p in pieces), float, m),
+        np.fromiter((p.radius_m for p in pieces), float, m),
+        np.fromiter((1.0 if p.kind == "L" else -1.0 for p in pieces), float, m),
+    )
+
+
+def _arc_vertices_of(
+    x0: np.ndarray,
+    y0: np.ndarray,
+    h0: np.ndarray,
+    length: np.ndarray,
+    radius: np.ndarray,
+    sign: np.ndarray,
+) -> _ArcVertices:
+    """:func:`_arc_vertices` of arcs given as arrays (start pose, length,
+    radius, 1 for left or -1 for right)."""
+    m = len(x0)
     turn = np.abs(length / radius)
     n = np.maximum(2, np.ceil(turn / math.radians(5.0)).astype(int) + 1)
     # the outer edge circumscribes the arc so the strip contains it
@@ -316,19 +398,14 @@ def _arc_vertices(pieces: Sequence[Piece]) -> _ArcVertices:
     return _ArcVertices(arc, k, n, first, px, py, c_x, c_y, grow[arc], radius)
 
 
-def _arc_bands(
-    pieces: Sequence[Piece], inner_m: float, v: _ArcVertices | None = None
-) -> np.ndarray:
-    """For each arc of ``pieces``, the strip between it and its concentric copy
-    ``inner_m`` closer to the centre (a LineString along the arc when
-    ``inner_m`` <= 0): where the polyline's chords and the aircraft's fillets
-    may run. All arcs at once, one ring per arc (``v``: their vertices, if
-    already found).
+def _arc_bands(v: _ArcVertices, inner_m: float) -> np.ndarray:
+    """For each arc of ``v`` (:func:`_arc_vertices`), the strip between it and
+    its concentric copy ``inner_m`` closer to the centre (a LineString along
+    the arc when ``inner_m`` <= 0): where the polyline's chords and the
+    aircraft's fillets may run. All arcs at once, one ring per arc.
     """
-    if len(pieces) == 0:
+    if len(v.n) == 0:
         return np.empty(0, dtype=object)
-    if v is None:
-        v = _arc_vertices(pieces)
     outer = np.stack([v.cx + (v.px - v.cx) * v.grow, v.cy + (v.py - v.cy) * v.grow], axis=1)
     if inner_m <= 0.0:
         return shapely.linestrings(outer, indices=v.arc)
@@ -343,6 +420,27 @@ def _arc_bands(
     return shapely.polygons(rings)
 
 
+_SIGN = {"L": 1.0, "R": -1.0, "S": 0.0}  # a piece's kind as the array functions take it
+
+
+def _piece_arrays(flights: Sequence[Sequence[Piece]]) -> tuple[np.ndarray, ...]:
+    """The pieces of ``flights`` as the array functions take them: (flight
+    number, sign (1 L, -1 R, 0 S), start x, y, heading, length, radius), one
+    entry per piece."""
+    pieces = [(i, p) for i, f in enumerate(flights) for p in f]
+    m = len(pieces)
+    return (
+        np.fromiter((i for i, _ in pieces), int, m),
+        np.fromiter((_SIGN[p.kind] for _, p in pieces), float, m),
+        np.fromiter((p.start.x_m for _, p in pieces), float, m),
+        np.fromiter((p.start.y_m for _, p in pieces), float, m),
+        np.fromiter((p.start.heading_rad for _, p in pieces), float, m),
+        np.fromiter((p.length_m for _, p in pieces), float, m),
+        np.fromiter((p.radius_m for _, p in pieces), float, m),
+    )
+
+
+_FIRST_EVERY = 12  # surely_blocked_of tests every this many points before the rest
 CORE_M = 0.05  # keep-outs shrunk by this much: points surely inside (Airspace._surely_blocked)
 
 
@@ -437,35 +535,58 @@ class Airspace:
         of every keep-out interior."""
         if self.union is None or not pieces:
             return True
-        m = len(pieces)
-        sx = np.fromiter((p.start.x_m for p in pieces), float, m)
-        sy = np.fromiter((p.start.y_m for p in pieces), float, m)
+        return bool(self.clear_of(1, *_piece_arrays([pieces]))[0])
+
+    def clear_of(
+        self,
+        n_flights: int,
+        owner: np.ndarray,
+        sign: np.ndarray,
+        x0: np.ndarray,
+        y0: np.ndarray,
+        h0: np.ndarray,
+        length: np.ndarray,
+        radius: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`pieces_clear` of many flights at once, their pieces given as
+        arrays as for :meth:`surely_blocked_of`: one bulk call per geometry
+        operation instead of one per flight."""
+        out = np.ones(n_flights, dtype=bool)
+        if self.union is None or len(owner) == 0:
+            return out
         # every point of a piece lies within its length of its start
-        reach = np.fromiter((p.length_m for p in pieces), float, m) + self.inner_margin_m + 1.0
-        near = self._near(sx, sy, reach)
+        near = self._near(x0, y0, length + self.inner_margin_m + 1.0)
         if not near.any():
-            return True
-        straight = [p for p, n in zip(pieces, near, strict=True) if n and p.kind == "S"]
-        arcs = [p for p, n in zip(pieces, near, strict=True) if n and p.kind != "S"]
-        v = _arc_vertices(arcs) if arcs else None
-        if straight:
-            ends = [p.end().xy for p in straight]
-            segs = shapely.linestrings(np.stack([[p.start.xy for p in straight], ends], axis=1))
+            return out
+        line = near & (sign == 0.0)
+        if line.any():
+            x, y, h, s = x0[line], y0[line], h0[line], length[line]
+            segs = shapely.linestrings(
+                np.stack(
+                    [
+                        np.stack([x, y], axis=1),
+                        np.stack([x + s * np.cos(h), y + s * np.sin(h)], axis=1),
+                    ],
+                    axis=1,
+                )
+            )
             hit = shapely.intersects(segs, self.union)
-            if (
-                hit.any()
-                and (shapely.length(shapely.intersection(segs[hit], self.union)) >= 1e-6).any()
-            ):
-                return False
-        if arcs:
-            bands = _arc_bands(arcs, self.inner_margin_m, v)
+            if hit.any():
+                inside = shapely.length(shapely.intersection(segs[hit], self.union))
+                out[owner[line][hit][inside >= 1e-6]] = False
+        arc = near & (sign != 0.0)
+        if arc.any():
+            v = _arc_vertices_of(x0[arc], y0[arc], h0[arc], length[arc], radius[arc], sign[arc])
+            bands = _arc_bands(v, self.inner_margin_m)
             hit = shapely.intersects(bands, self.union)
             if hit.any():
                 inside = shapely.intersection(bands[hit], self.union)
                 if self.inner_margin_m <= 0.0:
-                    return not (shapely.length(inside) >= 1e-6).any()
-                return not (shapely.area(inside) > 1e-6).any()
-        return True
+                    blocked = shapely.length(inside) >= 1e-6
+                else:
+                    blocked = shapely.area(inside) > 1e-6
+                out[owner[arc][hit][blocked]] = False
+        return out
 
     def surely_blocked(self, flights: Sequence[Sequence[Piece]]) -> np.ndarray:
         """For each flight (a list of pieces), True if a point well inside one
@@ -480,26 +601,44 @@ class Airspace:
         >= 2 mm round the point lies in the strip, so the overlap is >= 1e-5
         m^2) or on the outer edge (inner margin <= 0, the strip is that line).
         """
-        out = np.zeros(len(flights), dtype=bool)
+        if self._core is None or not flights:
+            return np.zeros(len(flights), dtype=bool)
+        return self.surely_blocked_of(len(flights), *_piece_arrays(flights))
+
+    def surely_blocked_of(
+        self,
+        n_flights: int,
+        owner: np.ndarray,
+        sign: np.ndarray,
+        x0: np.ndarray,
+        y0: np.ndarray,
+        h0: np.ndarray,
+        length: np.ndarray,
+        radius: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`surely_blocked` of pieces given as arrays, one entry per
+        piece: the flight it belongs to (0 .. n_flights - 1), 1 (L), -1 (R) or
+        0 (S), its start pose, length and radius (no Piece objects needed)."""
+        out = np.zeros(n_flights, dtype=bool)
         if self._core is None:
             return out
-        straight = [(i, p) for i, f in enumerate(flights) for p in f if p.kind == "S"]
-        arcs = [(i, p) for i, f in enumerate(flights) for p in f if p.kind != "S"]
         xs, ys, owners = [], [], []
-        if straight:
-            pieces = [p for _, p in straight]
-            length = np.fromiter((p.length_m for p in pieces), float, len(pieces))
-            n = np.clip(np.ceil(length / 50.0), 2, 32).astype(int)
-            which = np.repeat(np.arange(len(pieces)), n - 1)
+        line = sign == 0.0
+        if line.any():
+            length_s = length[line]
+            n = np.clip(np.ceil(length_s / 50.0), 2, 32).astype(int)
+            which = np.repeat(np.arange(len(length_s)), n - 1)
             k = np.arange(1, len(which) + 1) - np.repeat(np.cumsum(n - 1) - (n - 1), n - 1)
-            s = length[which] * k / n[which]
-            keep = (s >= 1e-3) & (length[which] - s >= 1e-3)
-            xy = advance_xy(pieces, which[keep], s[keep])
-            xs.append(xy[:, 0])
-            ys.append(xy[:, 1])
-            owners.append(np.fromiter((i for i, _ in straight), int, len(straight))[which[keep]])
-        if arcs:
-            v = _arc_vertices([p for _, p in arcs])
+            s = length_s[which] * k / n[which]
+            keep = (s >= 1e-3) & (length_s[which] - s >= 1e-3)
+            at = which[keep]
+            h = h0[line][at]
+            xs.append(x0[line][at] + s[keep] * np.cos(h))
+            ys.append(y0[line][at] + s[keep] * np.sin(h))
+            owners.append(owner[line][at])
+        arc = ~line
+        if arc.any():
+            v = _arc_vertices_of(x0[arc], y0[arc], h0[arc], length[arc], radius[arc], sign[arc])
             n = v.n[v.arc]
             step = 2.0 * np.arccos(np.minimum(1.0, 1.0 / v.grow))  # the vertex spacing
             r = v.radius[v.arc]
@@ -519,15 +658,17 @@ class Airspace:
                 use = inner & (2.0 * r * v.grow * np.sin(step / 2.0) > 1e-3)
                 xs.append((v.cx + (v.px - v.cx) * v.grow)[use])
                 ys.append((v.cy + (v.py - v.cy) * v.grow)[use])
-            owners.append(np.fromiter((i for i, _ in arcs), int, len(arcs))[v.arc[use]])
+            owners.append(owner[arc][v.arc[use]])
         if not xs:
             return out
         x, y, owner = np.concatenate(xs), np.concatenate(ys), np.concatenate(owners)
         minx, miny, maxx, maxy = self._core_bounds
-        box = (x >= minx) & (x <= maxx) & (y >= miny) & (y <= maxy)
-        if box.any():
-            hit = shapely.contains_xy(self._core, x[box], y[box])
-            out[owner[box][hit]] = True
+        box = np.flatnonzero((x >= minx) & (x <= maxx) & (y >= miny) & (y <= maxy))
+        # every few points first: the flights they find blocked need no more
+        for pick in (box[::_FIRST_EVERY], box):
+            pick = pick[~out[owner[pick]]]
+            if len(pick):
+                out[owner[pick[shapely.contains_xy(self._core, x[pick], y[pick])]]] = True
         return out
 
     def _near(self, x: np.ndarray, y: np.ndarray, reach_m: np.ndarray) -> np.ndarray:
@@ -607,25 +748,21 @@ class Airspace:
             best, best_len = direct.pieces(), direct.length_m
             if self.segment_clear(a_xy, b_xy):
                 return best  # nothing in the way: the Dubins path is the answer
-        growths = sorted(
-            {
-                radius_m + self.inner_margin_m + 1.0,
-                0.5 * radius_m + self.inner_margin_m + 1.0,
-                self.inner_margin_m + 1.0,
-            }
-        )
-        last_error: PlanningError | None = None
-        routes: list[list[XY]] = []
-        for growth in growths:
-            try:
-                routes.append(self.graph(growth).shortest_path(a_xy, b_xy))
-            except PlanningError as exc:
-                last_error = exc
-        for corners in routes:
-            # a flight through the corners is at least as long as their polyline
-            if _polyline_m(corners) > best_len + 1e-6:
+        routes, last_error = self._routes(a_xy, b_xy, radius_m)
+        # a flight through the corners is at least as long as their polyline
+        near = [(c, _polyline_m(c)) for c in routes]
+        near = [(c, m) for c, m in near if m <= best_len + 1e-6]
+        # each corner at its bisector heading (see _through_corners); the legs
+        # of every polyline solved in one batch
+        layered = [
+            (m, self._layers(start, end, [(float(x), float(y)) for x, y in c], radius_m, False))
+            for c, m in near
+        ]
+        self.prepare_pairs([p for _, layers in layered for p in _layer_pairs(layers, 0)], radius_m)
+        for polyline_m, layers in layered:
+            if polyline_m > best_len + 1e-6:
                 continue
-            pieces = self._through_corners(start, end, corners, radius_m, full=False)
+            pieces = self._fly_layers(layers, radius_m, max_skip=0)
             if pieces is not None and sum(p.length_m for p in pieces) < best_len:
                 best, best_len = pieces, sum(p.length_m for p in pieces)
         if best is None and self._escapes(start, radius_m) and self._escapes(end, radius_m, True):
@@ -652,6 +789,46 @@ class Airspace:
                 "or the zone margins",
             )
         return best
+
+    def _routes(
+        self, a_xy: XY, b_xy: XY, radius_m: float
+    ) -> tuple[list[list[XY]], PlanningError | None]:
+        """The shortest visibility polylines from ``a_xy`` to ``b_xy`` round the
+        keep-outs grown by r, r/2 and the inner margin (each plus a metre), and
+        the error of the last growth that has none."""
+        growths = sorted(
+            {
+                radius_m + self.inner_margin_m + 1.0,
+                0.5 * radius_m + self.inner_margin_m + 1.0,
+                self.inner_margin_m + 1.0,
+            }
+        )
+        last_error: PlanningError | None = None
+        routes: list[list[XY]] = []
+        for growth in growths:
+            try:
+                routes.append(self.graph(growth).shortest_path(a_xy, b_xy))
+            except PlanningError as exc:
+                last_error = exc
+        return routes, last_error
+
+    def prepare_transits(self, queries: Sequence[tuple[Pose, Pose]], radius_m: float) -> None:
+        """Solve in one batch the Dubins pairs :meth:`transit` asks about first
+        for each pose pair of ``queries``: its direct flight and the legs of
+        its flights through the corners of the visibility polylines (the
+        per-call cost of the bulk geometry is what a query at a time pays)."""
+        pairs: list[tuple[Pose, Pose]] = []
+        around: dict[tuple[XY, XY], list[list[XY]]] = {}  # the polylines, per end points
+        for start, end in queries:
+            a, b = start.xy, end.xy
+            pairs.append((start, end))
+            if (a, b) not in around:
+                blocked = not (self.contains(a) or self.contains(b) or self.segment_clear(a, b))
+                around[(a, b)] = self._routes(a, b, radius_m)[0] if blocked else []
+            for c in around[(a, b)]:
+                pts = [(float(x), float(y)) for x, y in c]
+                pairs += _layer_pairs(self._layers(start, end, pts, radius_m, False), 0)
+        self.prepare_pairs(pairs, radius_m)
 
     def _end_options(
         self, p: Pose | XY, other: XY, radius_m: float, at_start: bool
@@ -794,13 +971,50 @@ class Airspace:
         new = [(a, b) for a, b in dict.fromkeys(pairs) if (a, b, radius_m) not in self._pair_cache]
         if not new:
             return
-        words = [dubins_paths(a, b, radius_m) for a, b in new]
-        flights = [p.pieces() for paths in words for p in paths]
-        surely = self.surely_blocked(flights)
+        batch = dubins_paths_many(new, radius_m)
+        words = batch.paths()
+        number, sign, x, y, h, length = batch.pieces()
+        surely = self.surely_blocked_of(
+            len(batch.pair), number, sign, x, y, h, length, np.full(len(number), radius_m)
+        )
+        # each pair's shortest word not surely blocked is the one a query asks
+        # about first: check them all in one batch, and keep what is found;
+        # where it is blocked after all, the next word in another batch, until
+        # each pair has its shortest clear word or none
+        pending: list[tuple[list, int]] = []  # (cache entry, its first word's number)
         at = 0
         for (a, b), paths in zip(new, words, strict=True):
-            self._pair_cache[(a, b, radius_m)] = [paths, 0, None, surely[at : at + len(paths)]]
+            entry = [paths, 0, None, surely[at : at + len(paths)]]
+            self._pair_cache[(a, b, radius_m)] = entry
+            pending.append((entry, at))
             at += len(paths)
+        while pending:
+            asked = []
+            for entry, at in pending:
+                free = np.flatnonzero(~entry[3])
+                if len(free):
+                    asked.append((entry, at, int(free[0])))
+            if not asked:
+                break
+            wanted = np.fromiter((at + k for _, at, k in asked), int, len(asked))
+            mine = np.isin(number, wanted)
+            clear = self.clear_of(
+                len(asked),
+                np.searchsorted(wanted, number[mine]),
+                sign[mine],
+                x[mine],
+                y[mine],
+                h[mine],
+                length[mine],
+                np.full(int(mine.sum()), radius_m),
+            )
+            pending = []
+            for (entry, at, k), ok in zip(asked, clear.tolist(), strict=True):
+                if ok:  # the shortest clear word: the answer to every query of the pair
+                    entry[1], entry[2] = k, entry[0][k]
+                else:  # blocked after all: the queries go on to the next word
+                    entry[3][k] = True
+                    pending.append((entry, at))
 
     def _pair_dubins(
         self, start: Pose, end: Pose, radius_m: float, below_m: float
@@ -811,10 +1025,9 @@ class Airspace:
         of length, only as far as a query's bound needs."""
         key = (start, end, radius_m)
         entry = self._pair_cache.get(key)
-        if entry is None:  # [words by length, how many are known blocked, the clear one]
-            paths = dubins_paths(start, end, radius_m)
-            surely = self.surely_blocked([p.pieces() for p in paths])
-            entry = self._pair_cache[key] = [paths, 0, None, surely]
+        if entry is None:  # [words by length, how many are known blocked, the clear one, blocked]
+            self.prepare_pairs([(start, end)], radius_m)
+            entry = self._pair_cache[key]
         paths, checked, clear, surely = entry
         if clear is not None:
             return clear if clear.length_m < below_m else None
@@ -862,7 +1075,8 @@ class Airspace:
                     probes.append(
                         first + [Piece(turn_start, kind, 0.5 * math.pi * radius_m, radius_m)]
                     )
-            self._escape_cache[key] = any(self.pieces_clear(pr) for pr in probes)
+            # all probes in one batch
+            self._escape_cache[key] = bool(self.clear_of(len(probes), *_piece_arrays(probes)).any())
         return self._escape_cache[key]
 
     def _layers(
@@ -932,17 +1146,10 @@ class Airspace:
         ]
         for k, opt in enumerate(layers[0]):
             cost[0][k] = sum(p.length_m for p in opt.before)
+        # every pair the search may fly, solved in one batch (the bulk
+        # geometry's per-call cost is what a layer at a time pays)
+        self.prepare_pairs(_layer_pairs(layers, max_skip), radius_m)
         for j in range(1, n):
-            self.prepare_pairs(
-                [
-                    (prev.pose, opt.pose)
-                    for i in range(max(0, j - 1 - max_skip), j)
-                    for m, prev in enumerate(layers[i])
-                    if cost[i][m] < inf
-                    for opt in layers[j]
-                ],
-                radius_m,
-            )
             for k, opt in enumerate(layers[j]):
                 for i in range(max(0, j - 1 - max_skip), j):
                     for m, prev in enumerate(layers[i]):
@@ -983,6 +1190,18 @@ class _Option:
     pose: Pose
     before: tuple[Piece, ...] = ()
     after: tuple[Piece, ...] = ()
+
+
+def _layer_pairs(layers: list[list[_Option]], max_skip: int) -> list[tuple[Pose, Pose]]:
+    """The pose pairs :meth:`Airspace._fly_layers` may join: each option to
+    every option of the next 1 + ``max_skip`` layers."""
+    return [
+        (prev.pose, opt.pose)
+        for j in range(1, len(layers))
+        for i in range(max(0, j - 1 - max_skip), j)
+        for prev in layers[i]
+        for opt in layers[j]
+    ]
 
 
 def _pose_options(p: Pose | XY, other: XY, arriving: bool = False) -> list[Pose]:

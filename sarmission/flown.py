@@ -60,7 +60,12 @@ LATTICE_ANGLE_RAD = 0.2213  # generic: no rational slope that lanes or edges com
 MIN_POINTS = 250_000  # lattice points over the searchable region, at least
 RS_OVER_SPACING = 3.0  # lattice spacing at most r_s / 3
 PIECE_OVER_RS = 2.0  # search legs cut into pieces of at most 2 r_s (least stencil work)
-_CHUNK_ENTRIES = 2_000_000  # candidate (piece, point) pairs handled per numpy batch
+CAPSULE_BOX_STEP = 4  # lattice box sizes per capsule, in steps of this many points
+_CHUNK_ENTRIES = 2_000_000
+LATTICES_KEPT = 8  # lattices (region, spacing) kept for the next score of the same region
+_LATTICES: dict[
+    tuple[bytes, float], tuple
+] = {}  # candidate (piece, point) pairs handled per numpy batch
 
 
 @dataclass(frozen=True, eq=False)
@@ -276,14 +281,26 @@ def pass_raster(
         dx, dy = xy[:, 0] - cx, xy[:, 1] - cy
         return np.stack([dx * c + dy * s, -dx * s + dy * c], axis=1)
 
-    ring = shapely.transform(region, turn)
-    u_lo, v_lo, u_hi, v_hi = ring.bounds
     h = spacing_m
-    nu = max(1, int(math.ceil((u_hi - u_lo) / h))) + 1
-    nv = max(1, int(math.ceil((v_hi - v_lo) / h)))
-    u0, v0 = u_lo - h, v_lo
-    shift = row_shifts(nv)
-    inside = _rows_inside(ring, u0, v0, h, nu, nv, shift)
+    # the lattice depends on the region and the spacing only: a planner scores
+    # many candidates on one region, each with the same lattice
+    key = (shapely.to_wkb(region), h)
+    lattice = _LATTICES.get(key)
+    if lattice is None:
+        ring = shapely.transform(region, turn)
+        u_lo, v_lo, u_hi, v_hi = ring.bounds
+        nu = max(1, int(math.ceil((u_hi - u_lo) / h))) + 1
+        nv = max(1, int(math.ceil((v_hi - v_lo) / h)))
+        u0, v0 = u_lo - h, v_lo
+        shift = row_shifts(nv)
+        inside = _rows_inside(ring, u0, v0, h, nu, nv, shift)
+        inside.flags.writeable = False
+        shift.flags.writeable = False
+        lattice = (u0, v0, nu, nv, shift, inside)
+        while len(_LATTICES) >= LATTICES_KEPT:
+            del _LATTICES[next(iter(_LATTICES))]
+        _LATTICES[key] = lattice
+    u0, v0, nu, nv, shift, inside = lattice
     counts = np.zeros(nu * nv, dtype=np.int32)
     for xy in lines:
         xy = np.asarray(xy, dtype=float)
@@ -387,32 +404,44 @@ def _stencil(half_u: int, half_v: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _add_capsules(counts, a, b, r, u0, v0, h, nu, nv, shift) -> None:
-    """counts += 1 at every lattice point within ``r`` of segment a[k]-b[k], each k."""
+    """counts += 1 at every lattice point within ``r`` of segment a[k]-b[k], each k.
+
+    Each segment is tested over the lattice box of its own capsule (one
+    spacing wider, rounded up to a few sizes so they batch), not the largest
+    box of all: the arc chords of a turn are short beside a lane's pieces."""
     lo = np.minimum(a, b) - r
     hi = np.maximum(a, b) + r
     i_lo = np.floor((lo[:, 0] - u0) / h).astype(int) - 1  # any row shift in [0, 1)
     j_lo = np.floor((lo[:, 1] - v0) / h - 0.5).astype(int) + 1
-    span_u = int(np.max(np.floor((hi[:, 0] - u0) / h).astype(int) - i_lo)) + 1
-    span_v = int(np.max(np.floor((hi[:, 1] - v0) / h - 0.5).astype(int) - j_lo)) + 1
-    if span_u <= 0 or span_v <= 0:
+    own_u = np.floor((hi[:, 0] - u0) / h).astype(int) - i_lo + 1
+    own_v = np.floor((hi[:, 1] - v0) / h - 0.5).astype(int) - j_lo + 1
+    if len(a) == 0 or own_u.max() <= 0 or own_v.max() <= 0:
         return
-    du, dv = _stencil(span_u, span_v)
+    span_u, span_v = int(own_u.max()), int(own_v.max())
+    box_u = np.minimum(-(-(own_u + 1) // CAPSULE_BOX_STEP) * CAPSULE_BOX_STEP, span_u)
+    box_v = np.minimum(-(-(own_v + 1) // CAPSULE_BOX_STEP) * CAPSULE_BOX_STEP, span_v)
     ab = b - a
     len2 = np.maximum((ab**2).sum(1), 1e-300)
-    batch = max(1, _CHUNK_ENTRIES // len(du))
     r2 = r * r
     acc = _Hits(counts, +1)
-    for k0 in range(0, len(a), batch):
-        sl = slice(k0, k0 + batch)
-        ii = i_lo[sl, None] + du[None]
-        jj = j_lo[sl, None] + dv[None]
-        pu = u0 + (ii + shift[np.clip(jj, 0, nv - 1)]) * h - a[sl, 0, None]
-        pv = v0 + (jj + 0.5) * h - a[sl, 1, None]
-        t = np.clip((pu * ab[sl, 0, None] + pv * ab[sl, 1, None]) / len2[sl, None], 0.0, 1.0)
-        eu = pu - t * ab[sl, 0, None]
-        ev = pv - t * ab[sl, 1, None]
-        hit = (eu * eu + ev * ev <= r2) & (ii >= 0) & (ii < nu) & (jj >= 0) & (jj < nv)
-        acc.add(ii[hit] * nv + jj[hit])
+    sizes, group = np.unique(np.stack([box_u, box_v], axis=1), axis=0, return_inverse=True)
+    for g, (su, sv) in enumerate(sizes.tolist()):
+        if su <= 0 or sv <= 0:
+            continue
+        du, dv = _stencil(su, sv)
+        batch = max(1, _CHUNK_ENTRIES // len(du))
+        members = np.nonzero(group.ravel() == g)[0]
+        for k0 in range(0, len(members), batch):
+            sl = members[k0 : k0 + batch]
+            ii = i_lo[sl, None] + du[None]
+            jj = j_lo[sl, None] + dv[None]
+            pu = u0 + (ii + shift[np.clip(jj, 0, nv - 1)]) * h - a[sl, 0, None]
+            pv = v0 + (jj + 0.5) * h - a[sl, 1, None]
+            t = np.clip((pu * ab[sl, 0, None] + pv * ab[sl, 1, None]) / len2[sl, None], 0.0, 1.0)
+            eu = pu - t * ab[sl, 0, None]
+            ev = pv - t * ab[sl, 1, None]
+            hit = (eu * eu + ev * ev <= r2) & (ii >= 0) & (ii < nu) & (jj >= 0) & (jj < nv)
+            acc.add(ii[hit] * nv + jj[hit])
     acc.flush()
 
 

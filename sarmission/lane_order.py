@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -123,11 +124,90 @@ def _crossing(inner, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _inner(graph: TransitGraph):
-    if graph._blocker is None:
-        return None
-    inner = graph._blocker.buffer(-1.0)
-    return None if inner.is_empty else inner
+class _Corners:
+    """What the detours need of one visibility graph, found once and kept
+    while the graph lives (a planner prices many lane sets on one graph, and
+    their lane ends recur): the keep-outs shrunk by a metre, the corners'
+    shortest distances among themselves, and per point the corners it sees
+    and its distance to the goal through them."""
+
+    def __init__(self, graph: TransitGraph) -> None:
+        self.graph = graph
+        self.nodes = np.asarray(graph.nodes, dtype=float).reshape(-1, 2)
+        inner = None
+        if graph._blocker is not None:
+            inner = graph._blocker.buffer(-1.0)
+            inner = None if inner.is_empty else inner
+        self.inner = inner
+        self._dmat: np.ndarray | None = None
+        self.seen: dict[tuple[float, float], np.ndarray] = {}  # point -> corners it sees
+        self.via: dict[tuple[bool, tuple[float, float]], np.ndarray] = {}  # from each corner
+        self._ids: dict[tuple[float, float], int] = {}  # point -> id, for the pair keys
+        self._pair_keys = np.zeros(0, dtype=np.int64)  # sorted
+        self._pair_hits = np.zeros(0, dtype=bool)  # crossing, per pair key
+
+    @property
+    def dmat(self) -> np.ndarray:
+        """Shortest distances between the corners (Floyd-Warshall over few corners)."""
+        if self._dmat is None:
+            k = len(self.nodes)
+            dmat = np.full((k, k), BIG)
+            np.fill_diagonal(dmat, 0.0)
+            for u, edges in enumerate(self.graph._adj):
+                for v, w in edges:
+                    dmat[u, v] = w
+            for m in range(k):
+                dmat = np.minimum(dmat, dmat[:, m, None] + dmat[None, m, :])
+            self._dmat = dmat
+        return self._dmat
+
+    def seen_from(self, pts: np.ndarray) -> np.ndarray:
+        """(n, k): which corners each point sees (the segment enters no keep-out)."""
+        keys = [(x, y) for x, y in pts.tolist()]
+        fresh = list(dict.fromkeys(key for key in keys if key not in self.seen))
+        if fresh:
+            k = len(self.nodes)
+            q = np.asarray(fresh, dtype=float).reshape(-1, 2)
+            ia = np.repeat(np.arange(len(q)), k)
+            iu = np.tile(np.arange(k), len(q))
+            rows = ~_crossing(self.inner, q[ia], self.nodes[iu]).reshape(len(q), k)
+            for key, row in zip(fresh, rows, strict=True):
+                self.seen[key] = row
+        return np.stack([self.seen[key] for key in keys]).reshape(len(keys), len(self.nodes))
+
+    def crossings(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """:func:`_crossing` of the segments a-b, each pair of points asked once
+        (pairs kept as sorted integer keys of the points' ids)."""
+        ids = self._ids
+        ia = np.fromiter((ids.setdefault(p, len(ids)) for p in map(tuple, a.tolist())), int, len(a))
+        ib = np.fromiter((ids.setdefault(p, len(ids)) for p in map(tuple, b.tolist())), int, len(b))
+        keys = ia * PAIR_KEY + ib
+        pos = np.searchsorted(self._pair_keys, keys)
+        found = np.zeros(len(keys), dtype=bool)
+        inside = pos < len(self._pair_keys)
+        found[inside] = self._pair_keys[pos[inside]] == keys[inside]
+        if not found.all():
+            new_keys, first = np.unique(keys[~found], return_index=True)
+            rows = np.nonzero(~found)[0][first]
+            hits = _crossing(self.inner, a[rows], b[rows])
+            merged = np.concatenate([self._pair_keys, new_keys])
+            order = np.argsort(merged, kind="stable")
+            self._pair_keys = merged[order]
+            self._pair_hits = np.concatenate([self._pair_hits, hits])[order]
+            pos = np.searchsorted(self._pair_keys, keys)
+        return self._pair_hits[pos]
+
+
+PAIR_KEY = 1 << 32  # pair key: id of a * PAIR_KEY + id of b
+BIG = 1e18  # no way (not seen, not reached)
+_CORNERS: weakref.WeakKeyDictionary[TransitGraph, _Corners] = weakref.WeakKeyDictionary()
+
+
+def _corners(graph: TransitGraph) -> _Corners:
+    found = _CORNERS.get(graph)
+    if found is None:
+        found = _CORNERS[graph] = _Corners(graph)
+    return found
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,39 +262,33 @@ def airport_leg_costs(
 FLOYD_WARSHALL_MAX_CORNERS = 400  # beyond: one Dijkstra per point instead of k^3 work
 
 
-def _detours(graph: TransitGraph, pts: np.ndarray, blocked: np.ndarray, inner) -> np.ndarray:
+def _detours(graph: TransitGraph, pts: np.ndarray, blocked: np.ndarray) -> np.ndarray:
     """Shortest zone-free distance between the point pairs ``blocked`` marks."""
     out = np.zeros(blocked.shape)
-    nodes = np.asarray(graph.nodes, dtype=float).reshape(-1, 2)
+    corners = _corners(graph)
+    nodes = corners.nodes
     k = len(nodes)
     if k == 0 or not blocked.any():
         return out
-    big = 1e18
-    n = len(pts)
-    ia = np.repeat(np.arange(n), k)
-    iu = np.tile(np.arange(k), n)
-    seen = ~_crossing(inner, pts[ia], nodes[iu]).reshape(n, k)
-    reach = np.where(seen, np.hypot(*(pts[:, None, :] - nodes[None, :, :]).transpose(2, 0, 1)), big)
+    seen = corners.seen_from(pts)
+    reach = np.where(seen, np.hypot(*(pts[:, None, :] - nodes[None, :, :]).transpose(2, 0, 1)), BIG)
     ii, jj = np.nonzero(blocked)
-    if k <= FLOYD_WARSHALL_MAX_CORNERS:
-        dmat = np.full((k, k), big)
-        np.fill_diagonal(dmat, 0.0)
-        for u, edges in enumerate(graph._adj):
-            for v, w in edges:
-                dmat[u, v] = w
-        for m in range(k):  # Floyd-Warshall over the few corners
-            dmat = np.minimum(dmat, dmat[:, m, None] + dmat[None, m, :])
-        # via[u, b]: from corner u to point b through the corners
-        via = np.min(dmat[:, :, None] + reach.T[None, :, :], axis=1)
-        total = np.min(reach[ii] + via[:, jj].T, axis=1)
-    else:
-        total = np.empty(len(ii))
-        for b in np.unique(jj):
-            # from every corner to point b through the corners
-            via_b = _dijkstra(graph._adj, reach[b], big)
-            rows = np.nonzero(jj == b)[0]
-            total[rows] = np.min(reach[ii[rows]] + via_b[None, :], axis=1)
-    out[ii, jj] = np.where(total >= big, 1e12, total)
+    # via[b]: from every corner to point b through the corners, kept per point
+    floyd = k <= FLOYD_WARSHALL_MAX_CORNERS
+    ends = np.unique(jj)
+    via = np.empty((len(pts), k))
+    for b in ends.tolist():
+        key = (floyd, (float(pts[b, 0]), float(pts[b, 1])))
+        got = corners.via.get(key)
+        if got is None:
+            if floyd:
+                got = np.min(corners.dmat + reach[b][None, :], axis=1)
+            else:
+                got = _dijkstra(graph._adj, reach[b], BIG)
+            corners.via[key] = got
+        via[b] = got
+    total = np.min(reach[ii] + via[jj], axis=1)
+    out[ii, jj] = np.where(total >= BIG, 1e12, total)
     return out
 
 
@@ -287,12 +361,11 @@ def cost_matrix(
     else:
         c[0, 1:], c[1:, 0] = airport_leg_costs(legs, xy, h_in, radius_m)
     if graph is not None and graph.obstacles:
-        inner = _inner(graph)
         iu, ju = np.triu_indices(n + 1, k=1)
-        crossing = _crossing(inner, pts[iu], pts[ju])
+        crossing = _corners(graph).crossings(pts[iu], pts[ju])
         blocked = np.zeros((n + 1, n + 1), dtype=bool)
         blocked[iu[crossing], ju[crossing]] = True
-        detour = _detours(graph, pts, blocked, inner)
+        detour = _detours(graph, pts, blocked)
         extra = np.where(blocked, np.maximum(0.0, detour - straight), 0.0)
         extra = extra + extra.T
         c += extra

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,12 +14,16 @@ from shapely.geometry import LineString, Point, Polygon
 
 from sarmission.coverage import searchable_region
 from sarmission.dubins import Pose, shortest_dubins
+from sarmission.flown import flown_score
+from sarmission.grid import build_grid
 from sarmission.lane_order import _exact, _lkh, cost_matrix, dubins_lengths, tour_cost
 from sarmission.path import corner_fillet_radii, search_polyline
 from sarmission.pipeline import plan_site
 from sarmission.planners import get_planner
 from sarmission.planners.sweep import SweepPlanner
+from sarmission.scenario import load_scenario, localize
 from sarmission.swaths import Swath, strip_lanes, unswept
+from sarmission.trackplan import with_arcs
 from sarmission.types import Aircraft, PathPlanner, Phase, Planner
 from tests.sites import KM, make_site
 
@@ -256,3 +262,28 @@ def test_lkh_agrees_with_the_exact_order_when_take_off_and_landing_cost_differen
     # read from take-off to landing: the reversed tour costs differently
     back = [(i, not r) for i, r in reversed(exact)]
     assert tour_cost(c, back) != pytest.approx(tour_cost(c, exact), rel=1e-6)
+
+
+SWEEP_REFERENCE = Path(__file__).resolve().parent / "data/sweep_reference.json"
+
+
+@pytest.mark.parametrize("case", ["own", "1.3x-15deg"])
+def test_same_plan_as_the_stored_reference(case):
+    """The planner's output on examples/geojson_area.toml (15 lanes round two
+    zones) at two arc settings, as tests/make_sweep_reference.py stored it
+    before the planner was made fast: the same vertices to 1e-6 m, phases,
+    lanes, notes and flown J, so a later speed-up cannot change the plan."""
+    ref = json.loads(SWEEP_REFERENCE.read_text())
+    want = ref["cases"][case]
+    site = localize(load_scenario(SWEEP_REFERENCE.parents[2] / ref["file"]))
+    tuned = site if want["arcs"] is None else with_arcs(site, *want["arcs"])
+    plan = SweepPlanner().plan_path(tuned, build_grid(site))
+    assert plan.notes == want["notes"]
+    xy = plan.path.xy()
+    assert xy.shape == np.asarray(want["xy"]).shape
+    np.testing.assert_allclose(xy, want["xy"], rtol=0.0, atol=1e-6)
+    assert [p.phase.value for p in plan.path.points] == want["phases"]
+    np.testing.assert_allclose(
+        np.asarray(plan.lanes, dtype=float), want["lanes"], rtol=0.0, atol=1e-6
+    )
+    assert flown_score(site, plan.path).J == pytest.approx(want["flown_J"], rel=1e-12)

@@ -492,9 +492,15 @@ def _order_and_fly(site, air, lanes, radius, fly_r, step, graph, full=None):
             return order_lanes(c, len(lanes))
         best = None
         guess = c
+        # the guesses differ from c in the take-off row only, and a later round
+        # may come back to an earlier one's: each is solved once
+        solved: dict[bytes, list[tuple[int, bool]]] = {}
         # beyond MANY_LANES the airport legs weigh little beside the lanes: one round
         for _ in range(RUNWAY_ROUNDS if len(lanes) <= MANY_LANES else 1):
-            order = order_lanes(guess, len(lanes))
+            key = guess[0].tobytes()
+            if key not in solved:
+                solved[key] = order_lanes(guess, len(lanes))
+            order = solved[key]
             end = last_end(order)
             own = take_off_from(c, end)  # the take-off this order would fly
             cost = tour_cost(own, order)
@@ -540,6 +546,12 @@ def _order_and_fly(site, air, lanes, radius, fly_r, step, graph, full=None):
     return path, flown, refused, dropped
 
 
+def _lanes_key(lanes: list[Swath]) -> tuple:
+    """``lanes`` exactly (coordinates by their bits: -0.0 is not 0.0), as a dict key."""
+    xy = np.asarray([(*w.a, *w.b, w.spacing_m) for w in lanes], dtype=float)
+    return xy.tobytes(), tuple((w.part, w.row) for w in lanes)
+
+
 def _rank(score) -> float:
     """Candidates are compared by flown J: k2 prices what a trim leaves
     unswept against the flight it saves, as the headline does."""
@@ -581,7 +593,22 @@ class SweepPlanner:
             min(math.sqrt(float(searchable_region(site).area) / JUDGE_POINTS), r_s / 1.5),
         )
 
+        # lane sets made differently can come out the same (and so their attempts)
+        attempts: dict[tuple, tuple | PlanningError] = {}
+
         def attempt(base: list[Swath], trim: float):
+            key = (trim, _lanes_key(base))
+            if key not in attempts:
+                try:
+                    attempts[key] = fresh_attempt(base, trim)
+                except PlanningError as exc:
+                    attempts[key] = exc
+            got = attempts[key]
+            if isinstance(got, PlanningError):
+                raise got
+            return got
+
+        def fresh_attempt(base: list[Swath], trim: float):
             if trim >= 0:
                 got = _order_and_fly(
                     site,

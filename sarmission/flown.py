@@ -29,9 +29,11 @@ of passes is
 
 because along a polyline the time p is seen on one piece is an interval, and
 two consecutive pieces' intervals meet exactly when p is within r_s of the
-vertex they share. Each piece's (and joint's) candidate points come from
-index arithmetic on the lattice, so the cost is the path length times
-(r_s / spacing)^2 and not the number of points times the number of pieces.
+vertex they share. Each piece (and joint) is counted row by row: the lattice
+points well inside its capsule as one run of a row (a cumulative sum), only
+the few within a rounding tolerance of its edge put to the exact distance
+test, so the cost is the path length times r_s / spacing and not the number
+of points times the number of pieces.
 
 Areas are lattice counts times the exact searchable area over the count of
 lattice points in it (a ratio estimate, so the region's own boundary adds no
@@ -59,9 +61,7 @@ from sarmission.types import FlightPath, LocalScenario, Mission, Phase
 LATTICE_ANGLE_RAD = 0.2213  # generic: no rational slope that lanes or edges commonly take
 MIN_POINTS = 250_000  # lattice points over the searchable region, at least
 RS_OVER_SPACING = 3.0  # lattice spacing at most r_s / 3
-PIECE_OVER_RS = 2.0  # search legs cut into pieces of at most 2 r_s (least stencil work)
-CAPSULE_BOX_STEP = 4  # lattice box sizes per capsule, in steps of this many points
-_CHUNK_ENTRIES = 2_000_000
+PIECE_OVER_RS = 2.0  # search legs cut into pieces of at most 2 r_s
 LATTICES_KEPT = 8  # lattices (region, spacing) kept for the next score of the same region
 _LATTICES: dict[
     tuple[bytes, float], tuple
@@ -376,73 +376,142 @@ def _cut(uv: np.ndarray, max_len: float) -> np.ndarray:
     return np.concatenate([start + step * k[:, None], uv[-1:]], axis=0)
 
 
-class _Hits:
-    """Flat lattice indices gathered and added to ``counts`` in large batches
-    (one bincount over the whole lattice per batch, not per small chunk)."""
+def _row_span(a: np.ndarray, b: np.ndarray, rho: float, v: np.ndarray):
+    """(lo, hi): where the row at ``v`` runs within ``rho`` of segment a-b
+    (one per row; lo > hi where it does not), the union of the row's chords of
+    the discs at both ends and of the band along the segment."""
+    lo = np.full(len(v), np.inf)
+    hi = np.full(len(v), -np.inf)
+    for end in (a, b):
+        dv = v - end[:, 1]
+        w2 = rho * rho - dv * dv
+        w = np.sqrt(np.maximum(w2, 0.0))
+        lo = np.where(w2 >= 0.0, np.minimum(lo, end[:, 0] - w), lo)
+        hi = np.where(w2 >= 0.0, np.maximum(hi, end[:, 0] + w), hi)
+    d = b - a
+    length = np.hypot(d[:, 0], d[:, 1])
+    ok = length > 0.0
+    safe = np.where(ok, length, 1.0)
+    cu, cv = d[:, 0] / safe, d[:, 1] / safe
+    dv = v - a[:, 1]
+    # along the segment (s in [0, L]) and across it (q in [-rho, rho]), each
+    # linear in u on the row: alpha u + beta
+    band_lo, band_hi = np.full(len(v), -np.inf), np.full(len(v), np.inf)
+    for alpha, beta, low, high in (
+        (cu, dv * cv, 0.0, length),
+        (-cv, dv * cu, -rho, rho),
+    ):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x0 = (low - beta) / alpha
+            x1 = (high - beta) / alpha
+        flat = alpha == 0.0
+        inside = (beta >= low) & (beta <= high)
+        first = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(x0, x1))
+        last = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(x0, x1))
+        band_lo = np.maximum(band_lo, first)
+        band_hi = np.minimum(band_hi, last)
+    band = ok & (band_lo <= band_hi)
+    lo = np.where(band, np.minimum(lo, a[:, 0] + band_lo), lo)
+    hi = np.where(band, np.maximum(hi, a[:, 0] + band_hi), hi)
+    return lo, hi
 
-    def __init__(self, counts: np.ndarray, sign: int) -> None:
-        self.counts, self.sign = counts, sign
-        self.parts: list[np.ndarray] = []
-        self.size = 0
 
-    def add(self, idx: np.ndarray) -> None:
-        self.parts.append(idx)
-        self.size += len(idx)
-        if self.size >= max(_CHUNK_ENTRIES, len(self.counts) // 2):
-            self.flush()
+def _add_rows(counts, a, b, r, u0, v0, h, nu, nv, shift, sign, i_box, j_box, exact) -> None:
+    """counts += sign at every lattice point within ``r`` of segment a[k]-b[k]
+    (a point for a disc), each k, as ``exact(k, ii, jj)`` tells it, but asked
+    only near the capsule's edge: per lattice row the points well inside
+    (within r - tol) are counted as a run, those within tol of the edge asked,
+    the rest are far outside. ``i_box``, ``j_box``: the first point and the
+    number of points of the lattice box each segment is tested over (no point
+    outside it counts)."""
+    (i_first, i_count), (j_first, j_count) = i_box, j_box
+    scale = max(abs(u0), abs(v0), abs(u0) + nu * h, abs(v0) + nv * h, r)
+    tol = 1e-9 * scale + 1e-9  # metres: far beyond the rounding of either test
+    rows = np.maximum(j_count, 0)
+    k = np.repeat(np.arange(len(a)), rows)
+    jj = j_first[k] + (np.arange(len(k)) - np.repeat(np.cumsum(rows) - rows, rows))
+    keep = (jj >= 0) & (jj < nv)
+    k, jj = k[keep], jj[keep]
+    if len(k) == 0:
+        return
+    v = v0 + (jj + 0.5) * h
+    s = shift[jj]
+    i_lo = np.maximum(i_first[k], 0)
+    i_hi = np.minimum(i_first[k] + i_count[k], nu) - 1  # inclusive
 
-    def flush(self) -> None:
-        if self.parts:
-            hits = np.bincount(np.concatenate(self.parts), minlength=len(self.counts))
-            self.counts += (self.sign * hits).astype(self.counts.dtype)
-        self.parts, self.size = [], 0
+    def first_at(u):  # first point index with u_i >= u
+        with np.errstate(invalid="ignore"):
+            return np.ceil(np.clip((u - u0) / h - s, -1.0, nu + 1.0)).astype(int)
 
+    def last_at(u):  # last point index with u_i <= u
+        with np.errstate(invalid="ignore"):
+            return np.floor(np.clip((u - u0) / h - s, -2.0, nu + 1.0)).astype(int)
 
-def _stencil(half_u: int, half_v: int) -> tuple[np.ndarray, np.ndarray]:
-    du, dv = np.meshgrid(np.arange(half_u), np.arange(half_v), indexing="ij")
-    return du.ravel(), dv.ravel()
+    lo_in, hi_in = _row_span(a[k], b[k], r - tol, v)
+    lo_out, hi_out = _row_span(a[k], b[k], r + tol, v)
+    # sure: strictly inside r - tol; asked: the rest of what lies within r + tol
+    sure0 = np.where(lo_in <= hi_in, np.maximum(first_at(lo_in) + 1, i_lo), 0)
+    sure1 = np.where(lo_in <= hi_in, np.minimum(last_at(hi_in) - 1, i_hi), -1)
+    sure1 = np.where(sure1 >= sure0, sure1, sure0 - 1)
+    out0 = np.where(lo_out <= hi_out, np.maximum(first_at(lo_out) - 1, i_lo), 0)
+    out1 = np.where(lo_out <= hi_out, np.minimum(last_at(hi_out) + 1, i_hi), -1)
+    run = sure1 >= sure0
+    if run.any():
+        size = nv * (nu + 1)
+        diff = np.bincount(jj[run] * (nu + 1) + sure0[run], minlength=size) - np.bincount(
+            jj[run] * (nu + 1) + sure1[run] + 1, minlength=size
+        )
+        runs = np.cumsum(diff.reshape(nv, nu + 1), axis=1)[:, :nu].T
+        counts += (sign * runs.ravel()).astype(counts.dtype)
+    # asked: out0 .. out1 without the sure run
+    left1 = np.where(run, np.minimum(sure0 - 1, out1), out1)
+    right0 = np.where(run, np.maximum(sure1 + 1, out0), out1 + 1)
+    parts_k, parts_j, parts_i = [], [], []
+    for p0, p1 in ((out0, left1), (right0, out1)):
+        n = np.maximum(p1 - p0 + 1, 0)
+        if not n.any():
+            continue
+        sel = np.repeat(np.arange(len(k)), n)
+        off = np.arange(len(sel)) - np.repeat(np.cumsum(n) - n, n)
+        parts_k.append(k[sel])
+        parts_j.append(jj[sel])
+        parts_i.append(p0[sel] + off)
+    if parts_k:
+        kk, jq, iq = (np.concatenate(x) for x in (parts_k, parts_j, parts_i))
+        hit = exact(kk, iq, jq)
+        hits = np.bincount(iq[hit] * nv + jq[hit], minlength=len(counts))
+        counts += (sign * hits).astype(counts.dtype)
 
 
 def _add_capsules(counts, a, b, r, u0, v0, h, nu, nv, shift) -> None:
-    """counts += 1 at every lattice point within ``r`` of segment a[k]-b[k], each k.
-
-    Each segment is tested over the lattice box of its own capsule (one
-    spacing wider, rounded up to a few sizes so they batch), not the largest
-    box of all: the arc chords of a turn are short beside a lane's pieces."""
+    """counts += 1 at every lattice point within ``r`` of segment a[k]-b[k], each k."""
+    if len(a) == 0:
+        return
     lo = np.minimum(a, b) - r
     hi = np.maximum(a, b) + r
     i_lo = np.floor((lo[:, 0] - u0) / h).astype(int) - 1  # any row shift in [0, 1)
     j_lo = np.floor((lo[:, 1] - v0) / h - 0.5).astype(int) + 1
-    own_u = np.floor((hi[:, 0] - u0) / h).astype(int) - i_lo + 1
-    own_v = np.floor((hi[:, 1] - v0) / h - 0.5).astype(int) - j_lo + 1
-    if len(a) == 0 or own_u.max() <= 0 or own_v.max() <= 0:
+    span_u = int(np.max(np.floor((hi[:, 0] - u0) / h).astype(int) - i_lo)) + 1
+    span_v = int(np.max(np.floor((hi[:, 1] - v0) / h - 0.5).astype(int) - j_lo)) + 1
+    if span_u <= 0 or span_v <= 0:
         return
-    span_u, span_v = int(own_u.max()), int(own_v.max())
-    box_u = np.minimum(-(-(own_u + 1) // CAPSULE_BOX_STEP) * CAPSULE_BOX_STEP, span_u)
-    box_v = np.minimum(-(-(own_v + 1) // CAPSULE_BOX_STEP) * CAPSULE_BOX_STEP, span_v)
     ab = b - a
     len2 = np.maximum((ab**2).sum(1), 1e-300)
     r2 = r * r
-    acc = _Hits(counts, +1)
-    sizes, group = np.unique(np.stack([box_u, box_v], axis=1), axis=0, return_inverse=True)
-    for g, (su, sv) in enumerate(sizes.tolist()):
-        if su <= 0 or sv <= 0:
-            continue
-        du, dv = _stencil(su, sv)
-        batch = max(1, _CHUNK_ENTRIES // len(du))
-        members = np.nonzero(group.ravel() == g)[0]
-        for k0 in range(0, len(members), batch):
-            sl = members[k0 : k0 + batch]
-            ii = i_lo[sl, None] + du[None]
-            jj = j_lo[sl, None] + dv[None]
-            pu = u0 + (ii + shift[np.clip(jj, 0, nv - 1)]) * h - a[sl, 0, None]
-            pv = v0 + (jj + 0.5) * h - a[sl, 1, None]
-            t = np.clip((pu * ab[sl, 0, None] + pv * ab[sl, 1, None]) / len2[sl, None], 0.0, 1.0)
-            eu = pu - t * ab[sl, 0, None]
-            ev = pv - t * ab[sl, 1, None]
-            hit = (eu * eu + ev * ev <= r2) & (ii >= 0) & (ii < nu) & (jj >= 0) & (jj < nv)
-            acc.add(ii[hit] * nv + jj[hit])
-    acc.flush()
+
+    def exact(k, ii, jj):  # the test every point of the box was put to
+        pu = u0 + (ii + shift[np.clip(jj, 0, nv - 1)]) * h - a[k, 0]
+        pv = v0 + (jj + 0.5) * h - a[k, 1]
+        t = np.clip((pu * ab[k, 0] + pv * ab[k, 1]) / len2[k], 0.0, 1.0)
+        eu = pu - t * ab[k, 0]
+        ev = pv - t * ab[k, 1]
+        return eu * eu + ev * ev <= r2
+
+    n = len(a)
+    _add_rows(
+        counts, a, b, r, u0, v0, h, nu, nv, shift, +1,
+        (i_lo, np.full(n, span_u)), (j_lo, np.full(n, span_v)), exact,
+    )  # fmt: skip
 
 
 def _add_discs(counts, p, r, u0, v0, h, nu, nv, shift, sign: int) -> None:
@@ -452,17 +521,16 @@ def _add_discs(counts, p, r, u0, v0, h, nu, nv, shift, sign: int) -> None:
     i_lo = np.floor((p[:, 0] - r - u0) / h).astype(int) - 1
     j_lo = np.floor((p[:, 1] - r - v0) / h - 0.5).astype(int) + 1
     span = int(math.floor(2.0 * r / h)) + 3  # the u range starts one spacing early (row shifts)
-    du, dv = _stencil(span, span)
-    batch = max(1, _CHUNK_ENTRIES // len(du))
     r2 = r * r
-    acc = _Hits(counts, sign)
-    for k0 in range(0, len(p), batch):
-        sl = slice(k0, k0 + batch)
-        ii = i_lo[sl, None] + du[None]
-        jj = j_lo[sl, None] + dv[None]
-        eu = u0 + (ii + shift[np.clip(jj, 0, nv - 1)]) * h - p[sl, 0, None]
-        ev = v0 + (jj + 0.5) * h - p[sl, 1, None]
+
+    def exact(k, ii, jj):
         # the same test as the capsule's at t = 0 or 1, so a joint and its pieces agree
-        hit = (eu * eu + ev * ev <= r2) & (ii >= 0) & (ii < nu) & (jj >= 0) & (jj < nv)
-        acc.add(ii[hit] * nv + jj[hit])
-    acc.flush()
+        eu = u0 + (ii + shift[np.clip(jj, 0, nv - 1)]) * h - p[k, 0]
+        ev = v0 + (jj + 0.5) * h - p[k, 1]
+        return eu * eu + ev * ev <= r2
+
+    n = len(p)
+    _add_rows(
+        counts, p, p, r, u0, v0, h, nu, nv, shift, sign,
+        (i_lo, np.full(n, span)), (j_lo, np.full(n, span)), exact,
+    )  # fmt: skip

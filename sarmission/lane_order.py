@@ -113,15 +113,10 @@ def end_poses(lanes: Sequence[Swath]) -> tuple[np.ndarray, np.ndarray]:
 
 def _crossing(inner, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """True where segment a-b enters ``inner`` (the keep-outs shrunk by a
-    metre): touching or grazing a zone's edge is not crossing it."""
-    out = np.zeros(len(a), dtype=bool)
+    metre, prepared): touching or grazing a zone's edge is not crossing it."""
     if inner is None or len(a) == 0:
-        return out
-    # an STRtree over the segments: only those whose box meets a zone are tested
-    tree = shapely.STRtree(shapely.linestrings(np.stack([a, b], axis=1)))
-    _, hit = tree.query(np.asarray(getattr(inner, "geoms", [inner])), predicate="intersects")
-    out[hit] = True
-    return out
+        return np.zeros(len(a), dtype=bool)
+    return shapely.intersects(inner, shapely.linestrings(np.stack([a, b], axis=1)))
 
 
 class _Corners:
@@ -138,6 +133,8 @@ class _Corners:
         if graph._blocker is not None:
             inner = graph._blocker.buffer(-1.0)
             inner = None if inner.is_empty else inner
+        if inner is not None:
+            shapely.prepare(inner)  # asked of many segments
         self.inner = inner
         self._dmat: np.ndarray | None = None
         self.seen: dict[tuple[float, float], np.ndarray] = {}  # point -> corners it sees
@@ -175,13 +172,14 @@ class _Corners:
                 self.seen[key] = row
         return np.stack([self.seen[key] for key in keys]).reshape(len(keys), len(self.nodes))
 
-    def crossings(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """:func:`_crossing` of the segments a-b, each pair of points asked once
-        (pairs kept as sorted integer keys of the points' ids)."""
+    def crossings(self, pts: np.ndarray, iu: np.ndarray, ju: np.ndarray) -> np.ndarray:
+        """:func:`_crossing` of the segments pts[iu]-pts[ju], each pair of
+        points asked once (pairs kept as sorted integer keys of the points' ids)."""
         ids = self._ids
-        ia = np.fromiter((ids.setdefault(p, len(ids)) for p in map(tuple, a.tolist())), int, len(a))
-        ib = np.fromiter((ids.setdefault(p, len(ids)) for p in map(tuple, b.tolist())), int, len(b))
-        keys = ia * PAIR_KEY + ib
+        at = np.fromiter(
+            (ids.setdefault(p, len(ids)) for p in map(tuple, pts.tolist())), int, len(pts)
+        )
+        keys = at[iu] * PAIR_KEY + at[ju]
         pos = np.searchsorted(self._pair_keys, keys)
         found = np.zeros(len(keys), dtype=bool)
         inside = pos < len(self._pair_keys)
@@ -189,7 +187,7 @@ class _Corners:
         if not found.all():
             new_keys, first = np.unique(keys[~found], return_index=True)
             rows = np.nonzero(~found)[0][first]
-            hits = _crossing(self.inner, a[rows], b[rows])
+            hits = _crossing(self.inner, pts[iu[rows]], pts[ju[rows]])
             merged = np.concatenate([self._pair_keys, new_keys])
             order = np.argsort(merged, kind="stable")
             self._pair_keys = merged[order]
@@ -362,7 +360,7 @@ def cost_matrix(
         c[0, 1:], c[1:, 0] = airport_leg_costs(legs, xy, h_in, radius_m)
     if graph is not None and graph.obstacles:
         iu, ju = np.triu_indices(n + 1, k=1)
-        crossing = _corners(graph).crossings(pts[iu], pts[ju])
+        crossing = _corners(graph).crossings(pts, iu, ju)
         blocked = np.zeros((n + 1, n + 1), dtype=bool)
         blocked[iu[crossing], ju[crossing]] = True
         detour = _detours(graph, pts, blocked)

@@ -101,13 +101,16 @@ def strip_lanes(
     flight each), one lane fewer is taken where the gaps it leaves between the
     sweeps cost less than the lane and the overlap it saves (a part a little
     wider than a whole number of sweep widths)."""
-    rot = affinity.rotate(poly, -angle_rad, origin=(0.0, 0.0), use_radians=True)
+    key = (shapely.to_wkb(poly), float(angle_rad).hex())  # -0.0 is not 0.0
+    rot = _kept(
+        _TURNED, key, lambda: affinity.rotate(poly, -angle_rad, origin=(0.0, 0.0), use_radians=True)
+    )
     if rot.is_empty or rot.area <= 0.0:
         return []
     n = max(1, math.ceil((rot.bounds[3] - rot.bounds[1]) / (2.0 * r_s) - 1e-9))
-    best = _strips(rot, angle_rad, r_s, part, n)
+    best = _kept(_STRIPS, (*key, r_s, part, n), lambda: _strips(rot, angle_rad, r_s, part, n))
     if prices is None or n == 1:
-        return best
+        return list(best)
     radius_m, missed_m, research_m = prices
 
     def cost(lanes: list[Swath], k: int) -> float:
@@ -116,10 +119,32 @@ def strip_lanes(
         overlap = max(0.0, 2.0 * r_s - d) * (k - 1) / (k * d)
         return lanes_cost_m(lanes, radius_m) + rot.area * (missed_m * gap + research_m * overlap)
 
-    fewer = _strips(rot, angle_rad, r_s, part, n - 1)
+    fewer = _kept(
+        _STRIPS, (*key, r_s, part, n - 1), lambda: _strips(rot, angle_rad, r_s, part, n - 1)
+    )
     if fewer and cost(fewer, n - 1) < cost(best, n):
-        return fewer
-    return best
+        return list(fewer)
+    return list(best)
+
+
+# The parts turned and cut into strips, kept per exact input: a planner asks for
+# the same part at the same angles for each of its lane sets, and again for
+# every arc setting it is planned at (the strips do not depend on the turns)
+KEPT_STRIPS = 4096
+_TURNED: dict[tuple, BaseGeometry] = {}
+_STRIPS: dict[tuple, tuple[Swath, ...]] = {}
+
+
+def _kept(store: dict, key: tuple, make):
+    found = store.get(key)
+    if found is None:
+        found = make()
+        if isinstance(found, list):
+            found = tuple(found)
+        while len(store) >= KEPT_STRIPS:
+            del store[next(iter(store))]
+        store[key] = found
+    return found
 
 
 def _strips(rot: BaseGeometry, angle_rad: float, r_s: float, part: int, n: int) -> list[Swath]:

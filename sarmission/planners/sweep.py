@@ -106,55 +106,66 @@ def _turn_room(air: Airspace, pose: Pose, radius_m: float) -> bool:
     return any(air.pieces_clear([Piece(pose, kind, math.pi * radius_m, radius_m)]) for kind in "LR")
 
 
-def pull_back(air: Airspace, lanes: list[Swath], radius_m: float) -> list[Swath]:
+def pull_back(
+    air: Airspace, lanes: list[Swath], radius_m: float, kept: dict | None = None
+) -> list[Swath]:
     """Lane ends pulled back (steps of r / 4) until a half turn fits beyond them;
-    a lane with no such room left is dropped (its water is mopped up later)."""
+    a lane with no such room left is dropped (its water is mopped up later).
+    ``kept``: each lane's answer by the lane, for the next call on the same
+    ``air`` and ``radius_m`` (the lane sets share lanes)."""
     if air.union is None:
         return lanes
-    near_m = 2.0 * radius_m + air.inner_margin_m + 1.0
+    kept = {} if kept is None else kept
     out = []
     for w in lanes:
-        a, b = np.asarray(w.a), np.asarray(w.b)
-        length = float(np.hypot(*(b - a)))
-        if length <= 0.0:
-            out.append(w)
-            continue
-        u = (b - a) / length
-        h = math.atan2(u[1], u[0])
-        cut_a = cut_b = None
-        for end, sign in ((b, 1.0), (a, -1.0)):
-            if not shapely.dwithin(air.union, shapely.points(*end), near_m):
-                got = 0.0
-            else:
-                got = None
-                s = 0.0
-                while s <= length:
-                    p = end - sign * s * u
-                    if _turn_room(
-                        air,
-                        Pose(float(p[0]), float(p[1]), h if sign > 0 else h + math.pi),
-                        radius_m,
-                    ):
-                        got = s
-                        break
-                    s += 0.25 * radius_m
-            if sign > 0:
-                cut_b = got
-            else:
-                cut_a = got
-        if cut_a is None or cut_b is None or cut_a + cut_b > length:
-            continue
-        na, nb = a + cut_a * u, b - cut_b * u
-        out.append(
-            Swath(
-                (float(na[0]), float(na[1])),
-                (float(nb[0]), float(nb[1])),
-                w.part,
-                w.row,
-                w.spacing_m,
-            )
-        )
+        key = _lanes_key([w])
+        if key not in kept:
+            kept[key] = _pulled_back(air, w, radius_m)
+        if kept[key] is not None:
+            out.append(kept[key])
     return out
+
+
+def _pulled_back(air: Airspace, w: Swath, radius_m: float) -> Swath | None:
+    """One lane of :func:`pull_back` (None: dropped)."""
+    near_m = 2.0 * radius_m + air.inner_margin_m + 1.0
+    a, b = np.asarray(w.a), np.asarray(w.b)
+    length = float(np.hypot(*(b - a)))
+    if length <= 0.0:
+        return w
+    u = (b - a) / length
+    h = math.atan2(u[1], u[0])
+    cut_a = cut_b = None
+    for end, sign in ((b, 1.0), (a, -1.0)):
+        if not shapely.dwithin(air.union, shapely.points(*end), near_m):
+            got = 0.0
+        else:
+            got = None
+            s = 0.0
+            while s <= length:
+                p = end - sign * s * u
+                if _turn_room(
+                    air,
+                    Pose(float(p[0]), float(p[1]), h if sign > 0 else h + math.pi),
+                    radius_m,
+                ):
+                    got = s
+                    break
+                s += 0.25 * radius_m
+        if sign > 0:
+            cut_b = got
+        else:
+            cut_a = got
+    if cut_a is None or cut_b is None or cut_a + cut_b > length:
+        return None
+    na, nb = a + cut_a * u, b - cut_b * u
+    return Swath(
+        (float(na[0]), float(na[1])),
+        (float(nb[0]), float(nb[1])),
+        w.part,
+        w.row,
+        w.spacing_m,
+    )
 
 
 def _estimate_m(region, lanes: list[Swath], r_s: float, radius_m: float) -> float:
@@ -171,14 +182,15 @@ def _estimate_m(region, lanes: list[Swath], r_s: float, radius_m: float) -> floa
     return lanes_cost_m(lanes, radius_m) + (5.0 * missed + overlap) / (2.0 * r_s)
 
 
-def _complete(region, lanes, blocked, air, r_s, radius_m, first_part, leave_m2):
-    """Clip to the free space, make room to turn, then sweep what is left."""
-    lanes = pull_back(air, clip_to_free(lanes, blocked), radius_m)
+def _complete(region, lanes, blocked, air, r_s, radius_m, first_part, leave_m2, kept):
+    """Clip to the free space, make room to turn, then sweep what is left
+    (``kept``: the lanes pulled back so far, see :func:`pull_back`)."""
+    lanes = pull_back(air, clip_to_free(lanes, blocked), radius_m, kept)
     part = first_part
     for _ in range(MOP_UP_ROUNDS):
         left = unswept(region, lanes, r_s)
         extra = mop_up(left, r_s, radius_m, part, leave_m2)
-        extra = pull_back(air, clip_to_free(extra, blocked), radius_m)
+        extra = pull_back(air, clip_to_free(extra, blocked), radius_m, kept)
         if not extra:
             break
         lanes = lanes + extra
@@ -202,6 +214,7 @@ def sweep_lanes(
     # unswept pockets left without a lane of their own, together: well under the 0.5 % target
     leave_m2 = LEAVE_UNSWEPT * region.area
     parts = polygons(region)
+    kept: dict = {}  # lanes pulled back, by lane: the lane sets share many
     # what a square metre missed or seen twice costs in metres of flight (flown J's weights)
     area_m2, k1, k2, k3 = weights(site)
     prices = (k2 / (k1 * area_m2), k3 / (k1 * area_m2))
@@ -214,7 +227,10 @@ def sweep_lanes(
     plain = f"one angle per part, spaced to the edges ({len(parts)})"
     if len(edges) > MANY_LANES:  # only this one is flown (see SweepPlanner)
         return [
-            (plain, _complete(region, edges, blocked, air, r_s, radius_m, len(parts), leave_m2))
+            (
+                plain,
+                _complete(region, edges, blocked, air, r_s, radius_m, len(parts), leave_m2, kept),
+            )
         ]
     angles = []
     for k, poly in enumerate(parts):
@@ -246,22 +262,22 @@ def sweep_lanes(
         split += strip_lanes(cell, best_angle(cell, r_s, radius_m, prices), r_s, k, spacing)
     candidates = {
         f"one angle per part, spaced to the edges ({len(parts)})": _complete(
-            region, edges, blocked, air, r_s, radius_m, len(parts), leave_m2
+            region, edges, blocked, air, r_s, radius_m, len(parts), leave_m2, kept
         ),
         f"one angle per part ({len(parts)})": _complete(
-            region, whole, blocked, air, r_s, radius_m, len(parts), leave_m2
+            region, whole, blocked, air, r_s, radius_m, len(parts), leave_m2, kept
         ),
         f"boustrophedon cells ({len(cells)})": _complete(
-            region, split, blocked, air, r_s, radius_m, len(cells), leave_m2
+            region, split, blocked, air, r_s, radius_m, len(cells), leave_m2, kept
         ),
         f"one angle per part turned 90 deg ({len(parts)})": _complete(
-            region, across, blocked, air, r_s, radius_m, len(parts), leave_m2
+            region, across, blocked, air, r_s, radius_m, len(parts), leave_m2, kept
         ),
     }
     for side, lanes in combs.items():
         if lanes and len(parts) <= MAX_COMB_PARTS:
             candidates[f"comb, a band across the lanes' {side} ({len(parts)})"] = _complete(
-                region, lanes, blocked, air, r_s, radius_m, 2 * len(parts), leave_m2
+                region, lanes, blocked, air, r_s, radius_m, 2 * len(parts), leave_m2, kept
             )
     scored = {k: _estimate_m(region, v, r_s, radius_m) for k, v in candidates.items() if v}
     ranked = sorted(scored, key=scored.get)
@@ -593,45 +609,26 @@ class SweepPlanner:
             min(math.sqrt(float(searchable_region(site).area) / JUDGE_POINTS), r_s / 1.5),
         )
 
-        # lane sets made differently can come out the same (and so their attempts)
+        # lane sets made differently, or trimmed differently, can come out the
+        # same: each (lanes, full lanes) is ordered, flown and scored once
         attempts: dict[tuple, tuple | PlanningError] = {}
 
         def attempt(base: list[Swath], trim: float):
-            key = (trim, _lanes_key(base))
+            lanes = trimmed(site, base, abs(trim) * r_s, air.union)
+            # negative: trimmed only where joined along the edge to a neighbouring lane
+            full = base if trim < 0 else None
+            key = (_lanes_key(lanes), None if full is None else _lanes_key(full))
             if key not in attempts:
                 try:
-                    attempts[key] = fresh_attempt(base, trim)
+                    got = _order_and_fly(site, air, lanes, radius, fly_r, step, graph, full=full)
+                    score = score_lines(site, search_runs(got[0]), got[0].length_m(), spacing_m)
+                    attempts[key] = (score, got)
                 except PlanningError as exc:
                     attempts[key] = exc
-            got = attempts[key]
-            if isinstance(got, PlanningError):
-                raise got
-            return got
-
-        def fresh_attempt(base: list[Swath], trim: float):
-            if trim >= 0:
-                got = _order_and_fly(
-                    site,
-                    air,
-                    trimmed(site, base, trim * r_s, air.union),
-                    radius,
-                    fly_r,
-                    step,
-                    graph,
-                )
-            else:  # trimmed only where joined along the edge to a neighbouring lane
-                got = _order_and_fly(
-                    site,
-                    air,
-                    trimmed(site, base, -trim * r_s, air.union),
-                    radius,
-                    fly_r,
-                    step,
-                    graph,
-                    full=base,
-                )
-            score = score_lines(site, search_runs(got[0]), got[0].length_m(), spacing_m)
-            return score, got
+            found = attempts[key]
+            if isinstance(found, PlanningError):
+                raise found
+            return found
 
         tried = []
         failure: PlanningError | None = None

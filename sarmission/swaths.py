@@ -130,7 +130,7 @@ def strip_lanes(
 # The parts turned and cut into strips, kept per exact input: a planner asks for
 # the same part at the same angles for each of its lane sets, and again for
 # every arc setting it is planned at (the strips do not depend on the turns)
-KEPT_STRIPS = 4096
+KEPT_STRIPS = 1024  # entries per store (a UAV case of 300 cells: about 100 per arc setting)
 _TURNED: dict[tuple, BaseGeometry] = {}
 _STRIPS: dict[tuple, tuple[Swath, ...]] = {}
 

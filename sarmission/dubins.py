@@ -21,6 +21,10 @@ from functools import cached_property
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
+# An outer arc this close to a full turn is a rounding of no turn at all (the
+# same pose joined to itself, or a straight ahead): it is flown as 0, never as
+# a circle. No shortest word turns a full circle, and the end pose is checked.
+FULL_TURN_EPS_RAD = 1e-9
 WORDS = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
 
 
@@ -227,6 +231,8 @@ def dubins_paths(start: Pose, end: Pose, radius_m: float) -> list[DubinsPath]:
     tol_m = 1e-6 * radius_m + 1e-6
     out = []
     for word, (t, p, q) in _candidates(alpha, beta, d).items():
+        t = 0.0 if t > TWO_PI - FULL_TURN_EPS_RAD else t
+        q = 0.0 if q > TWO_PI - FULL_TURN_EPS_RAD else q
         path = DubinsPath(start, radius_m, word, (t * radius_m, p * radius_m, q * radius_m))
         e = path.end_pose()
         if (
@@ -418,7 +424,10 @@ def dubins_paths_many(pairs: Sequence[tuple[Pose, Pose]], radius_m: float) -> Du
     phi = np.where(d > 0.0, _atan2(dy, dx).astype(float), 0.0)
     alpha = _mod2pi_many(sh - phi)
     beta = _mod2pi_many(eh - phi)
-    lengths = _candidates_many(alpha, beta, d) * radius_m
+    unit = _candidates_many(alpha, beta, d)
+    outer = unit[:, :, ::2]
+    outer[outer > TWO_PI - FULL_TURN_EPS_RAD] = 0.0  # as dubins_paths: no full circle
+    lengths = unit * radius_m
     solved = ~np.isnan(lengths[:, :, 0])
     # fly each solved word to its end, as dubins_paths checks it (zero pieces too)
     k, w = np.nonzero(solved)

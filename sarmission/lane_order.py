@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from sarmission.dubins import FULL_TURN_EPS_RAD
 from sarmission.swaths import Swath
 from sarmission.transit import TransitGraph
 
@@ -41,6 +42,13 @@ def _mod2pi(a: np.ndarray) -> np.ndarray:
     negative angle, which np.mod rounds up to 2 pi, is 0 (no full circle)."""
     r = np.mod(a, TWO_PI)
     return np.where(r >= TWO_PI, 0.0, r)
+
+
+def _arc(a: np.ndarray) -> np.ndarray:
+    """An outer arc of a word: :func:`_mod2pi`, and 0 within FULL_TURN_EPS_RAD
+    of a full turn, as :func:`sarmission.dubins.dubins_paths` flies it."""
+    r = _mod2pi(a)
+    return np.where(r > TWO_PI - FULL_TURN_EPS_RAD, 0.0, r)
 
 
 def dubins_lengths(
@@ -66,36 +74,36 @@ def dubins_lengths(
     with np.errstate(invalid="ignore"):
         p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sa - sb)
         tmp = np.arctan2(cb - ca, d + sa - sb)
-        val = _mod2pi(tmp - a) + np.sqrt(p2) + _mod2pi(b - tmp)
+        val = _arc(tmp - a) + np.sqrt(p2) + _arc(b - tmp)
         best = np.where(p2 >= 0.0, np.minimum(best, val), best)
 
         p2 = 2.0 + d * d - 2.0 * cab + 2.0 * d * (sb - sa)
         tmp = np.arctan2(ca - cb, d - sa + sb)
-        val = _mod2pi(a - tmp) + np.sqrt(p2) + _mod2pi(tmp - b)
+        val = _arc(a - tmp) + np.sqrt(p2) + _arc(tmp - b)
         best = np.where(p2 >= 0.0, np.minimum(best, val), best)
 
         p2 = -2.0 + d * d + 2.0 * cab + 2.0 * d * (sa + sb)
         p = np.sqrt(p2)
         tmp = np.arctan2(-ca - cb, d + sa + sb) - np.arctan2(-2.0, p)
-        val = _mod2pi(tmp - a) + p + _mod2pi(tmp - b)
+        val = _arc(tmp - a) + p + _arc(tmp - b)
         best = np.where(p2 >= 0.0, np.minimum(best, val), best)
 
         p2 = -2.0 + d * d + 2.0 * cab - 2.0 * d * (sa + sb)
         p = np.sqrt(p2)
         tmp = np.arctan2(ca + cb, d - sa - sb) - np.arctan2(2.0, p)
-        val = _mod2pi(a - tmp) + p + _mod2pi(b - tmp)
+        val = _arc(a - tmp) + p + _arc(b - tmp)
         best = np.where(p2 >= 0.0, np.minimum(best, val), best)
 
         c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sa - sb)) / 8.0
         p = _mod2pi(TWO_PI - np.arccos(np.clip(c, -1.0, 1.0)))
         t = _mod2pi(a - np.arctan2(ca - cb, d - sa + sb) + p / 2.0)
-        val = t + p + _mod2pi(a - b - t + p)
+        val = _arc(t) + p + _arc(a - b - t + p)
         best = np.where(np.abs(c) <= 1.0, np.minimum(best, val), best)
 
         c = (6.0 - d * d + 2.0 * cab + 2.0 * d * (sb - sa)) / 8.0
         p = _mod2pi(TWO_PI - np.arccos(np.clip(c, -1.0, 1.0)))
         t = _mod2pi(-a - np.arctan2(ca - cb, d + sa - sb) + p / 2.0)
-        val = t + p + _mod2pi(b - a - t + p)
+        val = _arc(t) + p + _arc(b - a - t + p)
         best = np.where(np.abs(c) <= 1.0, np.minimum(best, val), best)
     return best * radius_m
 

@@ -65,6 +65,15 @@ def test_turning_on_the_spot_is_a_full_circle():
     assert q.length_m >= 1.5 * math.pi * r - 1e-6
 
 
+@settings(max_examples=60, deadline=None)
+@given(coord, coord, heading, radius)
+def test_a_pose_joined_to_itself_is_no_flight_not_a_circle(x, y, h, r):
+    # whatever the heading, rounding must not turn "no turn" into a full circle
+    p = Pose(x, y, h)
+    assert shortest_dubins(p, p, r).length_m < 1e-6
+    assert dubins_paths_many([(p, p)], r).paths()[0][0].length_m < 1e-6
+
+
 def test_sample_is_on_the_path_and_dense():
     p = shortest_dubins(Pose(0, 0, 0), Pose(300, 400, 2.0), 150)
     pts = p.sample(10.0)

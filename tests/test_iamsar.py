@@ -5,11 +5,12 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sarmission.errors import ScenarioError
 from sarmission.iamsar import (
+    MAX_LEGS,
     creeping_line,
     expanding_square,
     expanding_square_legs_to_reach,
@@ -54,8 +55,13 @@ def test_expanding_square_tracks_are_s_apart_round_the_datum():
 
 @settings(max_examples=20)
 @given(st.floats(500.0, 50_000.0), spacing)
+@example(49_951.0, 100.0)  # 2001 legs: over the limit
 def test_expanding_square_reach_covers_the_half_width(h, s):
     n = expanding_square_legs_to_reach(h, s)
+    if n > MAX_LEGS:  # a box far too wide for the spacing: refused, naming the field
+        with pytest.raises(ScenarioError, match="search.legs"):
+            expanding_square((0.0, 0.0), s, n)
+        return
     legs = expanding_square((0.0, 0.0), s, n)
     xs = [p for leg in legs for p in (leg.start[0], leg.end[0])]
     ys = [p for leg in legs for p in (leg.start[1], leg.end[1])]

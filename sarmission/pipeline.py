@@ -23,7 +23,7 @@ from sarmission.effectiveness import Effectiveness, cell_poc, effectiveness
 from sarmission.errors import PlanningError, ScenarioError
 from sarmission.flown import FlownScore, flown_lower_bound, mission_flown_score
 from sarmission.grid import build_grid, keep_out_union
-from sarmission.mission import build_missions, fitting_fence, flight_time_s
+from sarmission.mission import Transit, build_missions, fitting_fence, flight_time_s
 from sarmission.model import RouteScore, score_route
 from sarmission.parameters import FlightParameters, flight_parameters
 from sarmission.path import build_path
@@ -32,6 +32,7 @@ from sarmission.scenario import load_scenario, localize
 from sarmission.stages import NO_HOOKS, StageHooks
 from sarmission.tracking_px4 import NPFGSettings
 from sarmission.trackplan import TrackingPlan, choose_tracking, with_zone_room
+from sarmission.transit import TransitGraph
 from sarmission.types import (
     Cell,
     CellRoute,
@@ -183,11 +184,16 @@ def _plan_site(site: LocalScenario, methods: list[str], hooks: StageHooks) -> Pl
             "shrink the zones' margins to open a way in, or cut that part out of the area",
         )
     poc = cell_poc(site, grid)
+    # A sortie's flight from the airport to where its search resumes and back
+    # (a split mission, sarmission.mission) goes around the zones themselves,
+    # whatever the arcs: one graph for every method and every rebuild of the
+    # tracking search, which keeps the transits it has found.
+    transit = TransitGraph([z.keep_out for z in site.zones]).shortest_path
     results = []
     skipped: list[tuple[str, str]] = []
     for name in methods:
         try:
-            results.append(_plan_method(site, grid, name, poc, hooks))
+            results.append(_plan_method(site, grid, name, poc, hooks, transit))
         except PlanningError as exc:
             if len(methods) == 1:
                 raise
@@ -206,9 +212,10 @@ def _plan_site(site: LocalScenario, methods: list[str], hooks: StageHooks) -> Pl
 
 
 def _plan_method(
-    site: LocalScenario, grid: Grid, name: str, poc, hooks: StageHooks
+    site: LocalScenario, grid: Grid, name: str, poc, hooks: StageHooks, transit: Transit
 ) -> MethodResult:
-    """One method from the planner to the written missions' scores."""
+    """One method from the planner to the written missions' scores; ``transit``
+    flies a split mission's sorties to and from the airport (build_missions)."""
     planner = get_planner(name)
     route: CellRoute | None = None
     score: RouteScore | None = None
@@ -235,7 +242,7 @@ def _plan_method(
             with hooks.stage("path", name):
                 path = build_path(s, grid, route, hooks=hooks, zone_room_m=room_m)
             with hooks.stage("mission", name):
-                return path, build_missions(s, path)
+                return path, build_missions(s, path, transit)
     else:
 
         def build(
@@ -245,7 +252,7 @@ def _plan_method(
                 with hooks.stage("planner", name):
                     planned = planner.plan_path(with_zone_room(s, room_m), grid)
             with hooks.stage("mission", name):
-                return planned, build_missions(s, planned.path)
+                return planned, build_missions(s, planned.path, transit)
 
     result = _shared_stage(site, name, build, route, score, plan_time_s, hooks)
     return replace(result, effect=effectiveness(site, grid, result.path, poc))

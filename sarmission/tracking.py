@@ -33,6 +33,7 @@ local metres (x east, y north), headings in radians counter-clockwise from x.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,6 +71,14 @@ class PredictedTrack:
     settled: np.ndarray | None = None
 
 
+# Asked at each waypoint reached, with the track so far (xs, ys and the laid
+# stretches as (first index, count)): True ends the prediction there. The
+# prediction is causal, so what it has laid is what the whole flight would
+# lay; a caller that only needs to know whether the track goes beyond some
+# bound stops once it has (sarmission.trackplan).
+StopCheck = Callable[[list[float], list[float], list[tuple[int, int]]], bool]
+
+
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
@@ -91,6 +100,7 @@ def predict_track(
     step_m: float = 2.0,
     max_steps: int = 2_000_000,
     skip_settled: bool = True,
+    stop: StopCheck | None = None,
 ) -> PredictedTrack:
     """Fly ``waypoints`` (local metres; the first is the start, the last the
     landing point) as ArduPlane's L1 guidance would. ``speeds_mps`` is one
@@ -103,7 +113,11 @@ def predict_track(
     SETTLED_XTRACK_M of it, heading and bank within SETTLED_ANGLE_RAD) are laid
     along the leg instead of integrated: the same points to within
     SETTLED_XTRACK_M, and most of a long mission's steps (tests/test_tracking.py
-    compares both ways)."""
+    compares both ways).
+
+    ``stop`` (:data:`StopCheck`) may end the flight at a waypoint: the track
+    returned is then the part flown so far, point for point the start of the
+    whole one."""
     wp = np.asarray(waypoints, float)
     n = len(wp)
     if n < 2:
@@ -132,7 +146,7 @@ def predict_track(
     reached = []
     steps = 0
     for leg in range(n - 1):
-        if steps >= max_steps:
+        if steps >= max_steps or (stop is not None and leg and stop(xs, ys, laid)):
             break
         ab_len = float(lengths[leg])
         if ab_len < 1e-6:

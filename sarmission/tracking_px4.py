@@ -66,6 +66,7 @@ from sarmission.tracking import (
     SETTLED_ANGLE_RAD,
     SETTLED_XTRACK_M,
     PredictedTrack,
+    StopCheck,
     _wrap,
     finished_track,
     lay_settled,
@@ -159,14 +160,15 @@ def predict_track(
     step_m: float | None = None,
     max_steps: int = 2_000_000,
     skip_settled: bool = True,
+    stop: StopCheck | None = None,
 ) -> PredictedTrack:
     """Fly ``waypoints`` (local metres; the first is the take-off point, the
     last the landing point) as PX4's NPFG guidance would. ``speeds_mps`` is
     one speed or one per leg. The aircraft starts at the first waypoint on
     ``start_heading_rad`` (default: along the first leg) and stops when it
     passes the last one. One track point per ``step_m`` of flight (default
-    :meth:`NPFGSettings.step_m` at the slowest speed); ``skip_settled`` as in
-    :func:`sarmission.tracking.predict_track`."""
+    :meth:`NPFGSettings.step_m` at the slowest speed); ``skip_settled`` and
+    ``stop`` as in :func:`sarmission.tracking.predict_track`."""
     wp = np.asarray(waypoints, float)
     n = len(wp)
     if n < 2:
@@ -190,7 +192,7 @@ def predict_track(
     reached = []
     steps = 0
     for leg in range(n - 1):
-        if steps >= max_steps:
+        if steps >= max_steps or (stop is not None and leg and stop(xs, ys, laid)):
             break
         ab_len = float(lengths[leg])
         if ab_len < 1e-6:

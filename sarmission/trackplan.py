@@ -31,6 +31,28 @@ bounds sets no guidance either. Building the missions
 for a radius is the caller's (the pipeline's): :func:`choose_tracking` takes
 a function from a scenario to its missions, so this module never calls the
 path stage itself.
+
+What the search costs is the rebuilds (a path planned again per candidate);
+it spends nothing on what cannot change its answer, and answers exactly what
+predicting every candidate to the end would:
+
+- the scenario's own arcs, when they are also one of the search's (a
+  ``heading_step_deg`` of 15 or 20), are not built and predicted a second time;
+- once a candidate clears the zones (the best so far), a later one can only
+  be chosen with a smaller cross-track or one within the tolerance. Its
+  missions are flown the worst of the last candidate first, each prediction
+  watched as it goes (the model is causal: what it has flown is the start of
+  the whole track) and stopped at the waypoint where its cross-track is at
+  least the best's and beyond the tolerance (at the first guidance setting,
+  beyond twice the tolerance, which goes on to the next radius either way);
+  the candidate's other missions are then not flown at all;
+- the full check (percentiles, zone intrusion) is made of the worst mission
+  of a candidate only, the one whose figures the choice reports.
+
+No cheaper bound decides a candidate before it is built: the cross-track is
+measured to the nearest point anywhere on the mission's polyline, which only
+the whole build gives, so a candidate is skipped only once its own missions
+show that it cannot be chosen.
 """
 
 from __future__ import annotations
@@ -50,8 +72,8 @@ from sarmission.errors import PlanningError
 from sarmission.mission import has_position
 from sarmission.parameters import PX4_ROLL_RANGE_DEG, bank_deg
 from sarmission.scenario import outer_buffer
-from sarmission.trackcheck import TrackCheck, check_track, planned_xy
-from sarmission.tracking import L1Settings, PredictedTrack, predict_track
+from sarmission.trackcheck import TrackCheck, check_track, crosstrack_m, planned_xy
+from sarmission.tracking import L1Settings, PredictedTrack, StopCheck, predict_track
 from sarmission.tracking_px4 import PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, NPFGSettings
 from sarmission.tracking_px4 import predict_track as predict_track_px4
 from sarmission.types import Aircraft, Firmware, LocalScenario, Mission
@@ -194,27 +216,117 @@ def predict_mission(
     """The predicted track of ``mission`` with guidance ``l1``, checked against
     the planned polyline, and its zone clearance (:func:`zone_clearance_m`)."""
     xy, speeds = mission_legs(site, mission)
-    if isinstance(l1, NPFGSettings):
-        track = predict_track_px4(xy, np.maximum(speeds, 1.0), l1)
-        return (
-            track,
-            check_track(site, xy, track.xy, track.settled),
-            zone_clearance_m(site, track.xy),
-        )
-    step_m = max(1.0, l1.l1_m(float(speeds.min(initial=mission.cruise_speed_mps))) / 20.0)
-    track = predict_track(xy, np.maximum(speeds, 1.0), l1, step_m=step_m)
+    track = _flight(mission, xy, speeds, l1)
     check = check_track(site, xy, track.xy, track.settled)
     return track, check, zone_clearance_m(site, track.xy)
+
+
+def _flight(
+    mission: Mission,
+    xy: np.ndarray,
+    speeds: np.ndarray,
+    l1: L1Settings | NPFGSettings,
+    stop: StopCheck | None = None,
+) -> PredictedTrack:
+    """The predicted track of ``mission`` (its positioned items ``xy`` and leg
+    speeds, :func:`mission_legs`) with guidance ``l1``; ``stop`` as in
+    :func:`sarmission.tracking.predict_track`."""
+    if isinstance(l1, NPFGSettings):
+        return predict_track_px4(xy, np.maximum(speeds, 1.0), l1, stop=stop)
+    step_m = max(1.0, l1.l1_m(float(speeds.min(initial=mission.cruise_speed_mps))) / 20.0)
+    return predict_track(xy, np.maximum(speeds, 1.0), l1, step_m=step_m, stop=stop)
+
+
+def _crosstrack_max_m(planned: np.ndarray, track: PredictedTrack) -> float:
+    """The ``crosstrack_max_m`` of :func:`check_track` (settled points on the
+    plan), without the rest of the check."""
+    if track.settled is None:
+        return float(crosstrack_m(planned, track.xy).max())
+    xt = np.zeros(len(track.xy))
+    xt[~track.settled] = crosstrack_m(planned, track.xy[~track.settled])
+    return float(xt.max())
+
+
+# New track points a cut-off watch waits for before it measures them: each
+# measurement builds a tree of the plan's segments, small beside the flight of
+# a few hundred steps.
+_WATCH_POINTS = 512
+
+
+class _CrosstrackWatch:
+    """A :data:`sarmission.tracking.StopCheck` that ends a prediction once a
+    point of it is further from the plan (the whole planned polyline, as
+    :func:`check_track` measures) than ``beyond`` accepts: the prediction is
+    causal, so the whole track's cross-track is at least that far too."""
+
+    def __init__(self, planned: np.ndarray, beyond: Callable[[float], bool]) -> None:
+        self.planned = planned
+        self.beyond = beyond
+        self.done = 0  # track points measured
+        self.laid_seen = 0  # settled stretches accounted for
+        self.worst_m = 0.0
+        self.stopped = False
+
+    def __call__(self, xs: list[float], ys: list[float], laid: list[tuple[int, int]]) -> bool:
+        n = len(xs)
+        if n - self.done < _WATCH_POINTS:
+            return False
+        # settled points count as on the plan, as check_track counts them
+        on_plan = np.zeros(n - self.done, bool)
+        for first, k in laid[self.laid_seen :]:
+            on_plan[first - self.done : first - self.done + k] = True
+        self.laid_seen = len(laid)
+        pts = np.column_stack([xs[self.done : n], ys[self.done : n]])[~on_plan]
+        self.done = n
+        if len(pts):
+            self.worst_m = max(self.worst_m, float(crosstrack_m(self.planned, pts).max()))
+        self.stopped = self.beyond(self.worst_m)
+        return self.stopped
+
+
+def _predicted(
+    site: LocalScenario,
+    missions: Sequence[Mission],
+    l1: L1Settings | NPFGSettings,
+    beyond: Callable[[float], bool] | None = None,
+    first: int = 0,
+) -> tuple[TrackCheck, float, int] | None:
+    """The worst mission's check (the largest cross-track, the first of equals),
+    the least zone clearance of ``missions`` flown with ``l1``, and the worst
+    mission's index; the same figures as :func:`predict_mission` of each.
+
+    None as soon as the largest cross-track is known to be one that ``beyond``
+    (true from some distance on) accepts: the missions are flown from
+    ``first`` on (the one likely to go furthest: the worst of the candidate
+    before), each prediction stopped once it has gone that far."""
+    n = len(missions)
+    order = [first] + [i for i in range(n) if i != first] if 0 <= first < n else list(range(n))
+    worst_m = 0.0
+    xtracks = [0.0] * n
+    flights: list[tuple[np.ndarray, PredictedTrack] | None] = [None] * n
+    for i in order:
+        xy, speeds = mission_legs(site, missions[i])
+        watch = None
+        if beyond is not None:
+            so_far = worst_m
+            watch = _CrosstrackWatch(xy, lambda x_m, so_far=so_far: beyond(max(x_m, so_far)))
+        track = _flight(missions[i], xy, speeds, l1, watch)
+        if watch is not None and watch.stopped:
+            return None
+        xtracks[i] = _crosstrack_max_m(xy, track)
+        worst_m = max(worst_m, xtracks[i])
+        if beyond is not None and beyond(worst_m):
+            return None
+        flights[i] = (xy, track)
+    w = xtracks.index(max(xtracks))
+    xy, track = flights[w]
+    check = check_track(site, xy, track.xy, track.settled)
+    return check, min(zone_clearance_m(site, f[1].xy) for f in flights), w
 
 
 def _plan_clearance_m(site: LocalScenario, missions: Sequence[Mission]) -> float:
     """Least distance of the planned polylines from a zone, minus its margin."""
     return min(zone_clearance_m(site, planned_xy(site, m)) for m in missions)
-
-
-def _worst(checks: Sequence[tuple[TrackCheck, float]]) -> tuple[TrackCheck, float]:
-    check = max((c for c, _ in checks), key=lambda c: c.crosstrack_max_m)
-    return check, min(cl for _, cl in checks)
 
 
 def scenario_tracking(
@@ -234,7 +346,7 @@ def scenario_tracking(
         l1 = _guidance(settings.firmware, PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, roll)
     else:
         l1 = _guidance(settings.firmware, ARDUPLANE_NAVL1_PERIOD_S, ARDUPLANE_WP_RADIUS_M, roll)
-    check, clearance = _worst([predict_mission(site, m, l1)[1:] for m in missions])
+    check, clearance, _ = _predicted(site, missions, l1)
     return TrackingPlan(
         l1,
         settings.turn_radius_factor,
@@ -278,6 +390,11 @@ def with_zone_room(site: LocalScenario, room_m: float) -> LocalScenario:
     return dataclasses.replace(site, zones=zones)
 
 
+def _no_better(best_m: float, over_m: float) -> Callable[[float], bool]:
+    """True for a cross-track at least ``best_m`` and beyond ``over_m``."""
+    return lambda xtrack_m: xtrack_m >= best_m and xtrack_m > over_m
+
+
 Build = Callable[[LocalScenario, float], tuple[T, Sequence[Mission]]]
 
 
@@ -308,6 +425,7 @@ def choose_tracking(
         best = (own.predicted_xtrack_m, own, site, path, missions)
     room = 0.0
     own_arcs = (settings.turn_radius_factor, settings.heading_step_deg)
+    worst_first = 0  # the mission that went furthest off in the last candidate predicted
 
     def built(factor: float, step: float, room_m: float):
         tuned = with_arcs(site, factor, step)
@@ -336,6 +454,10 @@ def choose_tracking(
             if factor < settings.turn_radius_factor:
                 continue
             for step in HEADING_STEPS_DEG:
+                if (factor, step) == own_arcs:
+                    # the scenario's own arcs at this room were tried above:
+                    # the same missions, the same predictions, nothing new
+                    continue
                 yield factor, step, built(factor, step, room)
 
     for factor, step, candidate in candidates():
@@ -355,8 +477,18 @@ def choose_tracking(
             PX4_GUIDANCE_CANDIDATES if px4 else GUIDANCE_CANDIDATES
         ):
             l1 = _guidance(settings.firmware, period, accept, roll)
+            # Once a candidate clears the zones, a track at least as far off as
+            # it and beyond the tolerance changes nothing: neither kept nor
+            # returned (and at the first guess, beyond twice the tolerance, it
+            # breaks to the next radius either way). Its prediction stops there.
+            beyond = None if best is None else _no_better(best[0], (2 if k == 0 else 1) * tolerance)
             # the clearance is measured from the zones themselves (site), not the grown ones
-            check, clearance = _worst([predict_mission(site, m, l1)[1:] for m in items])
+            got = _predicted(site, items, l1, beyond, worst_first)
+            if got is None:
+                if k == 0:
+                    break
+                continue
+            check, clearance, worst_first = got
             xtrack = check.crosstrack_max_m
             plan = TrackingPlan(l1, factor, step, check, clearance, True, tolerance, buffer, room)
             closest = max(closest, clearance)

@@ -7,15 +7,32 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 from shapely.geometry import LineString, Point
 
+from sarmission import pipeline
 from sarmission.errors import PlanningError
 from sarmission.parameters import read_parm_values
 from sarmission.path import search_polyline
 from sarmission.pipeline import comparison_rows, plan_scenario, plan_site, write_plan_result
-from sarmission.scenario import localize, parse_scenario
-from sarmission.trackplan import airframe_roll_limit_deg, predict_mission, track_tolerance_m
+from sarmission.scenario import load_scenario, localize, parse_scenario
+from sarmission.tracking import L1Settings, predict_track
+from sarmission.tracking_px4 import NPFGSettings
+from sarmission.tracking_px4 import predict_track as predict_track_px4
+from sarmission.trackplan import (
+    GUIDANCE_CANDIDATES,
+    HEADING_STEPS_DEG,
+    TURN_RADIUS_FACTORS,
+    airframe_roll_limit_deg,
+    guidance_roll_limit_deg,
+    mission_legs,
+    predict_mission,
+    scenario_tracking,
+    track_tolerance_m,
+    with_arcs,
+    zone_buffer_m,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 UAV = ROOT / "examples" / "uav_sitl.toml"
@@ -172,3 +189,123 @@ def test_a_paper_scale_aircraft_is_predicted_once_and_not_searched():
     row = comparison_rows(plan)[0]
     assert row["predicted_xtrack_m"] == r.predicted_xtrack_m
     assert row["predicted_zone_clearance_m"] is None  # no zones
+
+
+def _captured_build(site, method: str):
+    """The pipeline's build closure for ``method`` on ``site`` (each call
+    recorded as (factor, step, room)) and the choice plan_site made with it."""
+    calls: list[tuple[float, float, float]] = []
+    captured = {}
+    real = pipeline.choose_tracking
+
+    def counting(s, build):
+        def counted(scenario, room_m):
+            m = scenario.scenario.mission
+            calls.append((m.turn_radius_factor, m.heading_step_deg, room_m))
+            return build(scenario, room_m)
+
+        captured["build"] = build
+        return real(s, counted)
+
+    pipeline.choose_tracking = counting
+    try:
+        result = plan_site(site, [method]).results[0]
+    finally:
+        pipeline.choose_tracking = real
+    return captured["build"], calls, result
+
+
+def _exhaustive_choice(site, build):
+    """The choice rule over every candidate, each built and flown to the end:
+    the scenario's own missions with the autopilot's defaults, then the own
+    arcs and every (factor, step) of the search, each with the guidance
+    settings in order (the first one beyond twice the tolerance goes on to the
+    next candidate); the first within both bounds, else the smallest
+    cross-track that clears the zones. For a plan that clears the zones itself
+    (no room beside them)."""
+    tolerance, buffer = track_tolerance_m(site), zone_buffer_m(site)
+    settings = site.scenario.mission
+    own = (settings.turn_radius_factor, settings.heading_step_deg)
+    _, missions = build(site, 0.0)
+    default = scenario_tracking(site, missions, tolerance, buffer)
+    assert default.clearance_m >= buffer  # the rule written out here: no room needed
+    tried = [(default.predicted_xtrack_m, default.clearance_m, own, default.l1, missions)]
+    arcs = [own] + [(f, s) for f in TURN_RADIUS_FACTORS if f >= own[0] for s in HEADING_STEPS_DEG]
+    roll = guidance_roll_limit_deg(site)
+    for factor, step in arcs:
+        try:
+            _, items = build(with_arcs(site, factor, step), 0.0)
+        except PlanningError:
+            continue
+        for k, (period, accept) in enumerate(GUIDANCE_CANDIDATES):
+            l1 = L1Settings(period, wp_radius_m=accept, roll_limit_deg=roll)
+            flown = [predict_mission(site, m, l1) for m in items]
+            xtrack = max(check.crosstrack_max_m for _, check, _ in flown)
+            clearance = min(c for _, _, c in flown)
+            tried.append((xtrack, clearance, (factor, step), l1, list(items)))
+            if k == 0 and xtrack > 2.0 * tolerance:
+                break
+    for t in tried:
+        if t[0] <= tolerance and t[1] >= buffer:
+            return t
+    return min((t for t in tried if t[1] >= buffer), key=lambda t: t[0])
+
+
+@pytest.mark.parametrize(
+    ("method", "tolerance_m"), [("lanes", None), ("paper-dp", None), ("lanes", 4.0)]
+)
+def test_the_search_chooses_what_every_candidate_evaluated_to_the_end_would(method, tolerance_m):
+    # 25 m: the first candidate within both bounds; 4 m: none is, the smallest
+    # cross-track is chosen, so a candidate cut off too early would show
+    text = UAV.read_text()
+    if tolerance_m is not None:
+        text = text.replace("[mission]\n", f"[mission]\ntrack_tolerance_m = {tolerance_m}\n")
+    site = _site(text)
+    build, calls, r = _captured_build(site, method)
+    xtrack, clearance, arcs, l1, missions = _exhaustive_choice(site, build)
+    t = r.tracking
+    assert t.within_bounds == (tolerance_m is None)
+    assert (t.turn_radius_factor, t.heading_step_deg) == arcs
+    assert t.l1 == l1
+    assert t.predicted_xtrack_m == xtrack and t.clearance_m == clearance
+    assert list(r.missions) == missions
+
+
+def test_the_scenarios_own_arcs_are_built_once_when_the_search_tries_them_too():
+    # heading_step_deg = 15 is one of the search's steps: (1.0, 15) is the plan
+    # itself, not a candidate to build and predict again
+    site = _site(UAV.read_text().replace("[mission]\n", "[mission]\nheading_step_deg = 15\n"))
+    build, calls, r = _captured_build(site, "lanes")
+    assert calls[0] == (1.0, 15.0, 0.0)
+    assert len(calls) == len(set(calls)), calls
+    t = r.tracking
+    assert t.within_bounds and t.turn_radius_factor > 1.0
+    xtrack, clearance, arcs, l1, _ = _exhaustive_choice(site, build)
+    assert (t.turn_radius_factor, t.heading_step_deg, t.l1) == (*arcs, l1)
+    assert t.predicted_xtrack_m == xtrack and t.clearance_m == clearance
+
+
+@pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
+def test_a_prediction_stopped_at_a_waypoint_is_the_start_of_the_whole_one(firmware):
+    site = localize(load_scenario(UAV))
+    if firmware == "px4":
+        site = _site(UAV.read_text().replace('firmware = "ardupilot"', 'firmware = "px4"'))
+        l1 = NPFGSettings(10.0, switch_distance_multiplier=0.5, roll_limit_deg=35.0)
+        predict = predict_track_px4
+    else:
+        l1 = L1Settings(8.0, wp_radius_m=30.0, roll_limit_deg=14.8)
+        predict = predict_track
+    mission = plan_site(site, ["lanes"]).results[0].missions[0]
+    xy, speeds = mission_legs(site, mission)
+    whole = predict(xy, np.maximum(speeds, 1.0), l1)
+    asked = []
+
+    def stop(xs, ys, laid):
+        asked.append(len(xs))
+        return len(asked) == 12
+
+    part = predict(xy, np.maximum(speeds, 1.0), l1, stop=stop)
+    assert len(asked) == 12 and len(part.xy) == asked[-1] < len(whole.xy)
+    assert np.array_equal(part.xy, whole.xy[: len(part.xy)])
+    assert np.array_equal(part.settled, whole.settled[: len(part.xy)])
+    assert part.reached == whole.reached[: len(part.reached)]

@@ -154,26 +154,37 @@ def zone_intrusion(site: LocalScenario, track: np.ndarray) -> tuple[float, int, 
     return length, entries, depth
 
 
+def track_crosstrack_m(
+    planned: np.ndarray, track: np.ndarray, on_plan: np.ndarray | None = None
+) -> np.ndarray:
+    """Every track point's distance from the ``planned`` polyline
+    (:func:`crosstrack_m`), 0 where ``on_plan`` marks it as on the plan."""
+    if on_plan is None:
+        return crosstrack_m(planned, track)
+    xt = np.zeros(len(track))
+    xt[~on_plan] = crosstrack_m(planned, track[~on_plan])
+    return xt
+
+
 def check_track(
     site: LocalScenario,
     planned: np.ndarray,
     track: np.ndarray,
     on_plan: np.ndarray | None = None,
+    crosstrack: np.ndarray | None = None,
 ) -> TrackCheck:
     """Compare ``track`` (local metres, flight order) with the ``planned`` polyline.
 
     ``on_plan`` (a predicted track's ``settled`` mask) marks points known to
     lie on the plan (within 0.01 m, sarmission.tracking.SETTLED_XTRACK_M):
-    their cross-track is taken as 0 instead of measured."""
+    their cross-track is taken as 0 instead of measured. ``crosstrack``: the
+    points' distances from the plan (:func:`track_crosstrack_m`) when the
+    caller has measured them already."""
     track = np.asarray(track, float)
     planned = np.asarray(planned, float)
     if len(track) == 0:
         raise ValueError("an empty track has nothing to check")
-    if on_plan is None:
-        xt = crosstrack_m(planned, track)
-    else:
-        xt = np.zeros(len(track))
-        xt[~on_plan] = crosstrack_m(planned, track[~on_plan])
+    xt = track_crosstrack_m(planned, track, on_plan) if crosstrack is None else crosstrack
     inside, entries, depth = zone_intrusion(site, track)
     return TrackCheck(
         crosstrack_p50_m=float(np.percentile(xt, 50)),

@@ -71,12 +71,13 @@ class PredictedTrack:
     settled: np.ndarray | None = None
 
 
-# Asked at each waypoint reached, with the track so far (xs, ys and the laid
+# Asked at each waypoint reached, with the leg about to be flown (from
+# waypoint ``leg`` to ``leg + 1``) and the track so far (xs, ys and the laid
 # stretches as (first index, count)): True ends the prediction there. The
 # prediction is causal, so what it has laid is what the whole flight would
 # lay; a caller that only needs to know whether the track goes beyond some
 # bound stops once it has (sarmission.trackplan).
-StopCheck = Callable[[list[float], list[float], list[tuple[int, int]]], bool]
+StopCheck = Callable[[int, list[float], list[float], list[tuple[int, int]]], bool]
 
 
 def _wrap(a: float) -> float:
@@ -146,7 +147,7 @@ def predict_track(
     reached = []
     steps = 0
     for leg in range(n - 1):
-        if steps >= max_steps or (stop is not None and leg and stop(xs, ys, laid)):
+        if steps >= max_steps or (stop is not None and leg and stop(leg, xs, ys, laid)):
             break
         ab_len = float(lengths[leg])
         if ab_len < 1e-6:

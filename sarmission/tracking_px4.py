@@ -192,7 +192,7 @@ def predict_track(
     reached = []
     steps = 0
     for leg in range(n - 1):
-        if steps >= max_steps or (stop is not None and leg and stop(xs, ys, laid)):
+        if steps >= max_steps or (stop is not None and leg and stop(leg, xs, ys, laid)):
             break
         ab_len = float(lengths[leg])
         if ab_len < 1e-6:

@@ -72,7 +72,13 @@ from sarmission.errors import PlanningError
 from sarmission.mission import has_position
 from sarmission.parameters import PX4_ROLL_RANGE_DEG, bank_deg
 from sarmission.scenario import outer_buffer
-from sarmission.trackcheck import TrackCheck, check_track, crosstrack_m, planned_xy
+from sarmission.trackcheck import (
+    TrackCheck,
+    check_track,
+    crosstrack_m,
+    planned_xy,
+    track_crosstrack_m,
+)
 from sarmission.tracking import L1Settings, PredictedTrack, StopCheck, predict_track
 from sarmission.tracking_px4 import PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, NPFGSettings
 from sarmission.tracking_px4 import predict_track as predict_track_px4
@@ -237,40 +243,54 @@ def _flight(
     return predict_track(xy, np.maximum(speeds, 1.0), l1, step_m=step_m, stop=stop)
 
 
-def _crosstrack_max_m(planned: np.ndarray, track: PredictedTrack) -> float:
-    """The ``crosstrack_max_m`` of :func:`check_track` (settled points on the
-    plan), without the rest of the check."""
-    if track.settled is None:
-        return float(crosstrack_m(planned, track.xy).max())
-    xt = np.zeros(len(track.xy))
-    xt[~track.settled] = crosstrack_m(planned, track.xy[~track.settled])
-    return float(xt.max())
-
-
-# New track points a cut-off watch waits for before it measures them: each
-# measurement builds a tree of the plan's segments, small beside the flight of
-# a few hundred steps.
+# New track points a cut-off watch waits for before it looks at them.
 _WATCH_POINTS = 512
+
+
+@dataclass(frozen=True)
+class _Cut:
+    """A cross-track that changes nothing once a candidate clears the zones:
+    at least the best so far's (``best_m``) and beyond ``over_m`` (the
+    tolerance; at the first guidance setting twice that)."""
+
+    best_m: float
+    over_m: float
+
+    def __call__(self, xtrack_m: float) -> bool:
+        return xtrack_m >= self.best_m and xtrack_m > self.over_m
+
+    def could_be(self, upper_m: np.ndarray) -> np.ndarray:
+        """Where a point no further from the plan than ``upper_m`` might be cut,
+        with a metre to spare for the rounding of the two measures."""
+        return (upper_m + 1.0 >= self.best_m) & (upper_m + 1.0 > self.over_m)
 
 
 class _CrosstrackWatch:
     """A :data:`sarmission.tracking.StopCheck` that ends a prediction once a
-    point of it is further from the plan (the whole planned polyline, as
-    :func:`check_track` measures) than ``beyond`` accepts: the prediction is
-    causal, so the whole track's cross-track is at least that far too."""
+    point of it is as far from the plan (the whole planned polyline, as
+    :func:`check_track` measures) as ``cut`` accepts, or once ``so_far_m``
+    (the missions flown before) is: the prediction is causal, so the whole
+    track's cross-track is at least that far too.
 
-    def __init__(self, planned: np.ndarray, beyond: Callable[[float], bool]) -> None:
+    Each point is first measured against the legs flown since the last look
+    (the nearest point of the plan is no further than those): only the few
+    that are then still far enough to matter are measured against the whole
+    plan, so watching costs little beside the flight."""
+
+    def __init__(self, planned: np.ndarray, cut: _Cut, so_far_m: float) -> None:
         self.planned = planned
-        self.beyond = beyond
-        self.done = 0  # track points measured
+        self.cut = cut
+        self.done = 0  # track points looked at
         self.laid_seen = 0  # settled stretches accounted for
-        self.worst_m = 0.0
-        self.stopped = False
+        self.leg = 0  # the first leg not yet looked at
+        self.stopped = cut(so_far_m)
 
-    def __call__(self, xs: list[float], ys: list[float], laid: list[tuple[int, int]]) -> bool:
+    def __call__(
+        self, leg: int, xs: list[float], ys: list[float], laid: list[tuple[int, int]]
+    ) -> bool:
         n = len(xs)
-        if n - self.done < _WATCH_POINTS:
-            return False
+        if self.stopped or n - self.done < _WATCH_POINTS:
+            return self.stopped
         # settled points count as on the plan, as check_track counts them
         on_plan = np.zeros(n - self.done, bool)
         for first, k in laid[self.laid_seen :]:
@@ -278,50 +298,61 @@ class _CrosstrackWatch:
         self.laid_seen = len(laid)
         pts = np.column_stack([xs[self.done : n], ys[self.done : n]])[~on_plan]
         self.done = n
+        lo, hi = max(self.leg - 1, 0), min(leg, len(self.planned) - 2)
+        self.leg = leg
         if len(pts):
-            self.worst_m = max(self.worst_m, float(crosstrack_m(self.planned, pts).max()))
-        self.stopped = self.beyond(self.worst_m)
+            upper = _segments_m(pts, self.planned[lo : hi + 1], self.planned[lo + 1 : hi + 2])
+            far = pts[self.cut.could_be(upper)]
+            if len(far):
+                self.stopped = self.cut(float(crosstrack_m(self.planned, far).max()))
         return self.stopped
+
+
+def _segments_m(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Each point's distance from the nearest of the segments a -> b."""
+    d = b - a
+    len2 = np.maximum((d * d).sum(axis=1), 1e-12)
+    rel = pts[:, None, :] - a[None, :, :]
+    t = np.clip((rel * d[None]).sum(axis=2) / len2, 0.0, 1.0)
+    off = rel - t[:, :, None] * d[None]
+    return np.sqrt((off * off).sum(axis=2)).min(axis=1)
 
 
 def _predicted(
     site: LocalScenario,
     missions: Sequence[Mission],
     l1: L1Settings | NPFGSettings,
-    beyond: Callable[[float], bool] | None = None,
+    cut: _Cut | None = None,
     first: int = 0,
 ) -> tuple[TrackCheck, float, int] | None:
     """The worst mission's check (the largest cross-track, the first of equals),
     the least zone clearance of ``missions`` flown with ``l1``, and the worst
     mission's index; the same figures as :func:`predict_mission` of each.
 
-    None as soon as the largest cross-track is known to be one that ``beyond``
-    (true from some distance on) accepts: the missions are flown from
-    ``first`` on (the one likely to go furthest: the worst of the candidate
-    before), each prediction stopped once it has gone that far."""
+    None as soon as the largest cross-track is known to be one that ``cut``
+    accepts: the missions are flown from ``first`` on (the one likely to go
+    furthest: the worst of the candidate before), each prediction stopped
+    once it has gone that far."""
     n = len(missions)
     order = [first] + [i for i in range(n) if i != first] if 0 <= first < n else list(range(n))
     worst_m = 0.0
-    xtracks = [0.0] * n
-    flights: list[tuple[np.ndarray, PredictedTrack] | None] = [None] * n
+    flown: list[tuple[np.ndarray, PredictedTrack, np.ndarray] | None] = [None] * n
     for i in order:
         xy, speeds = mission_legs(site, missions[i])
-        watch = None
-        if beyond is not None:
-            so_far = worst_m
-            watch = _CrosstrackWatch(xy, lambda x_m, so_far=so_far: beyond(max(x_m, so_far)))
+        watch = None if cut is None else _CrosstrackWatch(xy, cut, worst_m)
         track = _flight(missions[i], xy, speeds, l1, watch)
         if watch is not None and watch.stopped:
             return None
-        xtracks[i] = _crosstrack_max_m(xy, track)
-        worst_m = max(worst_m, xtracks[i])
-        if beyond is not None and beyond(worst_m):
+        xt = track_crosstrack_m(xy, track.xy, track.settled)
+        worst_m = max(worst_m, float(xt.max()))
+        if cut is not None and cut(worst_m):
             return None
-        flights[i] = (xy, track)
+        flown[i] = (xy, track, xt)
+    xtracks = [float(f[2].max()) for f in flown]
     w = xtracks.index(max(xtracks))
-    xy, track = flights[w]
-    check = check_track(site, xy, track.xy, track.settled)
-    return check, min(zone_clearance_m(site, f[1].xy) for f in flights), w
+    xy, track, xt = flown[w]
+    check = check_track(site, xy, track.xy, track.settled, crosstrack=xt)
+    return check, min(zone_clearance_m(site, f[1].xy) for f in flown), w
 
 
 def _plan_clearance_m(site: LocalScenario, missions: Sequence[Mission]) -> float:
@@ -388,11 +419,6 @@ def with_zone_room(site: LocalScenario, room_m: float) -> LocalScenario:
         dataclasses.replace(z, keep_out=outer_buffer(z.keep_out, room_m)) for z in site.zones
     )
     return dataclasses.replace(site, zones=zones)
-
-
-def _no_better(best_m: float, over_m: float) -> Callable[[float], bool]:
-    """True for a cross-track at least ``best_m`` and beyond ``over_m``."""
-    return lambda xtrack_m: xtrack_m >= best_m and xtrack_m > over_m
 
 
 Build = Callable[[LocalScenario, float], tuple[T, Sequence[Mission]]]
@@ -481,9 +507,9 @@ def choose_tracking(
             # it and beyond the tolerance changes nothing: neither kept nor
             # returned (and at the first guess, beyond twice the tolerance, it
             # breaks to the next radius either way). Its prediction stops there.
-            beyond = None if best is None else _no_better(best[0], (2 if k == 0 else 1) * tolerance)
+            cut = None if best is None else _Cut(best[0], (2 if k == 0 else 1) * tolerance)
             # the clearance is measured from the zones themselves (site), not the grown ones
-            got = _predicted(site, items, l1, beyond, worst_first)
+            got = _predicted(site, items, l1, cut, worst_first)
             if got is None:
                 if k == 0:
                     break

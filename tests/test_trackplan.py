@@ -300,8 +300,9 @@ def test_a_prediction_stopped_at_a_waypoint_is_the_start_of_the_whole_one(firmwa
     whole = predict(xy, np.maximum(speeds, 1.0), l1)
     asked = []
 
-    def stop(xs, ys, laid):
+    def stop(leg, xs, ys, laid):
         asked.append(len(xs))
+        assert leg == len(asked)  # asked as each waypoint is reached
         return len(asked) == 12
 
     part = predict(xy, np.maximum(speeds, 1.0), l1, stop=stop)

@@ -324,15 +324,15 @@ def _predicted(
     l1: L1Settings | NPFGSettings,
     cut: _Cut | None = None,
     first: int = 0,
-) -> tuple[TrackCheck, float, int] | None:
-    """The worst mission's check (the largest cross-track, the first of equals),
-    the least zone clearance of ``missions`` flown with ``l1``, and the worst
-    mission's index; the same figures as :func:`predict_mission` of each.
+) -> tuple[tuple[TrackCheck, float] | None, int]:
+    """The worst mission's check (the largest cross-track, the first of equals)
+    and the least zone clearance of ``missions`` flown with ``l1`` (the same
+    figures as :func:`predict_mission` of each), and the worst mission's index.
 
     None as soon as the largest cross-track is known to be one that ``cut``
-    accepts: the missions are flown from ``first`` on (the one likely to go
-    furthest: the worst of the candidate before), each prediction stopped
-    once it has gone that far."""
+    accepts, with the index of the mission that showed it: the missions are
+    flown from ``first`` on (the one likely to go furthest: the worst of the
+    candidate before), each prediction stopped once it has gone that far."""
     n = len(missions)
     order = [first] + [i for i in range(n) if i != first] if 0 <= first < n else list(range(n))
     worst_m = 0.0
@@ -342,17 +342,17 @@ def _predicted(
         watch = None if cut is None else _CrosstrackWatch(xy, cut, worst_m)
         track = _flight(missions[i], xy, speeds, l1, watch)
         if watch is not None and watch.stopped:
-            return None
+            return None, i
         xt = track_crosstrack_m(xy, track.xy, track.settled)
         worst_m = max(worst_m, float(xt.max()))
         if cut is not None and cut(worst_m):
-            return None
+            return None, i
         flown[i] = (xy, track, xt)
     xtracks = [float(f[2].max()) for f in flown]
     w = xtracks.index(max(xtracks))
     xy, track, xt = flown[w]
     check = check_track(site, xy, track.xy, track.settled, crosstrack=xt)
-    return check, min(zone_clearance_m(site, f[1].xy) for f in flown), w
+    return (check, min(zone_clearance_m(site, f[1].xy) for f in flown)), w
 
 
 def _plan_clearance_m(site: LocalScenario, missions: Sequence[Mission]) -> float:
@@ -377,7 +377,7 @@ def scenario_tracking(
         l1 = _guidance(settings.firmware, PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, roll)
     else:
         l1 = _guidance(settings.firmware, ARDUPLANE_NAVL1_PERIOD_S, ARDUPLANE_WP_RADIUS_M, roll)
-    check, clearance, _ = _predicted(site, missions, l1)
+    (check, clearance), _ = _predicted(site, missions, l1)
     return TrackingPlan(
         l1,
         settings.turn_radius_factor,
@@ -451,7 +451,7 @@ def choose_tracking(
         best = (own.predicted_xtrack_m, own, site, path, missions)
     room = 0.0
     own_arcs = (settings.turn_radius_factor, settings.heading_step_deg)
-    worst_first = 0  # the mission that went furthest off in the last candidate predicted
+    worst_first = 0  # the mission that went furthest off (or was cut) in the last prediction
 
     def built(factor: float, step: float, room_m: float):
         tuned = with_arcs(site, factor, step)
@@ -509,12 +509,12 @@ def choose_tracking(
             # breaks to the next radius either way). Its prediction stops there.
             cut = None if best is None else _Cut(best[0], (2 if k == 0 else 1) * tolerance)
             # the clearance is measured from the zones themselves (site), not the grown ones
-            got = _predicted(site, items, l1, cut, worst_first)
+            got, worst_first = _predicted(site, items, l1, cut, worst_first)
             if got is None:
                 if k == 0:
                     break
                 continue
-            check, clearance, worst_first = got
+            check, clearance = got
             xtrack = check.crosstrack_max_m
             plan = TrackingPlan(l1, factor, step, check, clearance, True, tolerance, buffer, room)
             closest = max(closest, clearance)

@@ -40,14 +40,20 @@ predicting every candidate to the end would:
   ``heading_step_deg`` of 15 or 20), are not built and predicted a second time;
 - once a candidate clears the zones (the best so far), a later one can only
   be chosen with a smaller cross-track or one within the tolerance. Its
-  missions are flown the worst of the last candidate first, each prediction
-  watched as it goes (the model is causal: what it has flown is the start of
-  the whole track) and stopped at the waypoint where its cross-track is at
-  least the best's and beyond the tolerance (at the first guidance setting,
-  beyond twice the tolerance, which goes on to the next radius either way);
-  the candidate's other missions are then not flown at all;
-- the full check (percentiles, zone intrusion) is made of the worst mission
-  of a candidate only, the one whose figures the choice reports.
+  missions are flown starting with the one that went furthest off (or was
+  cut off) in the prediction before, each prediction watched as it goes (the
+  model is causal: what it has flown is the start of the whole track) and
+  stopped at the waypoint where its cross-track is at least the best's and
+  beyond the tolerance (at the first guidance setting, beyond twice the
+  tolerance, which goes on to the next radius either way); the candidate's
+  other missions are then not flown at all. The watch measures a point
+  against the whole plan only when the legs it flew leave it far enough off
+  to matter, so watching costs little beside the flight;
+- a mission's cross-track is measured once, and the full check
+  (percentiles, zone intrusion) made of the worst mission of a candidate
+  only, the one whose figures the choice reports;
+- a split mission's sorties fly to and from the airport through one transit
+  graph for every candidate (the pipeline's), not one built per rebuild.
 
 No cheaper bound decides a candidate before it is built: the cross-track is
 measured to the nearest point anywhere on the mission's polyline, which only

@@ -31,6 +31,34 @@ bounds sets no guidance either. Building the missions
 for a radius is the caller's (the pipeline's): :func:`choose_tracking` takes
 a function from a scenario to its missions, so this module never calls the
 path stage itself.
+
+What the search costs is the rebuilds (a path planned again per candidate);
+it spends nothing on what cannot change its answer, and answers exactly what
+predicting every candidate to the end would:
+
+- the scenario's own arcs, when they are also one of the search's (a
+  ``heading_step_deg`` of 15 or 20), are not built and predicted a second time;
+- once a candidate clears the zones (the best so far), a later one can only
+  be chosen with a smaller cross-track or one within the tolerance. Its
+  missions are flown starting with the one that went furthest off (or was
+  cut off) in the prediction before, each prediction watched as it goes (the
+  model is causal: what it has flown is the start of the whole track) and
+  stopped at the waypoint where its cross-track is at least the best's and
+  beyond the tolerance (at the first guidance setting, beyond twice the
+  tolerance, which goes on to the next radius either way); the candidate's
+  other missions are then not flown at all. The watch measures a point
+  against the whole plan only when the legs it flew leave it far enough off
+  to matter, so watching costs little beside the flight;
+- a mission's cross-track is measured once, and the full check
+  (percentiles, zone intrusion) made of the worst mission of a candidate
+  only, the one whose figures the choice reports;
+- a split mission's sorties fly to and from the airport through one transit
+  graph for every candidate (the pipeline's), not one built per rebuild.
+
+No cheaper bound decides a candidate before it is built: the cross-track is
+measured to the nearest point anywhere on the mission's polyline, which only
+the whole build gives, so a candidate is skipped only once its own missions
+show that it cannot be chosen.
 """
 
 from __future__ import annotations
@@ -50,8 +78,14 @@ from sarmission.errors import PlanningError
 from sarmission.mission import has_position
 from sarmission.parameters import PX4_ROLL_RANGE_DEG, bank_deg
 from sarmission.scenario import outer_buffer
-from sarmission.trackcheck import TrackCheck, check_track, planned_xy
-from sarmission.tracking import L1Settings, PredictedTrack, predict_track
+from sarmission.trackcheck import (
+    TrackCheck,
+    check_track,
+    crosstrack_m,
+    planned_xy,
+    track_crosstrack_m,
+)
+from sarmission.tracking import L1Settings, PredictedTrack, StopCheck, predict_track
 from sarmission.tracking_px4 import PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, NPFGSettings
 from sarmission.tracking_px4 import predict_track as predict_track_px4
 from sarmission.types import Aircraft, Firmware, LocalScenario, Mission
@@ -194,27 +228,142 @@ def predict_mission(
     """The predicted track of ``mission`` with guidance ``l1``, checked against
     the planned polyline, and its zone clearance (:func:`zone_clearance_m`)."""
     xy, speeds = mission_legs(site, mission)
-    if isinstance(l1, NPFGSettings):
-        track = predict_track_px4(xy, np.maximum(speeds, 1.0), l1)
-        return (
-            track,
-            check_track(site, xy, track.xy, track.settled),
-            zone_clearance_m(site, track.xy),
-        )
-    step_m = max(1.0, l1.l1_m(float(speeds.min(initial=mission.cruise_speed_mps))) / 20.0)
-    track = predict_track(xy, np.maximum(speeds, 1.0), l1, step_m=step_m)
+    track = _flight(mission, xy, speeds, l1)
     check = check_track(site, xy, track.xy, track.settled)
     return track, check, zone_clearance_m(site, track.xy)
+
+
+def _flight(
+    mission: Mission,
+    xy: np.ndarray,
+    speeds: np.ndarray,
+    l1: L1Settings | NPFGSettings,
+    stop: StopCheck | None = None,
+) -> PredictedTrack:
+    """The predicted track of ``mission`` (its positioned items ``xy`` and leg
+    speeds, :func:`mission_legs`) with guidance ``l1``; ``stop`` as in
+    :func:`sarmission.tracking.predict_track`."""
+    if isinstance(l1, NPFGSettings):
+        return predict_track_px4(xy, np.maximum(speeds, 1.0), l1, stop=stop)
+    step_m = max(1.0, l1.l1_m(float(speeds.min(initial=mission.cruise_speed_mps))) / 20.0)
+    return predict_track(xy, np.maximum(speeds, 1.0), l1, step_m=step_m, stop=stop)
+
+
+# New track points a cut-off watch waits for before it looks at them.
+_WATCH_POINTS = 512
+
+
+@dataclass(frozen=True)
+class _Cut:
+    """A cross-track that changes nothing once a candidate clears the zones:
+    at least the best so far's (``best_m``) and beyond ``over_m`` (the
+    tolerance; at the first guidance setting twice that)."""
+
+    best_m: float
+    over_m: float
+
+    def __call__(self, xtrack_m: float) -> bool:
+        return xtrack_m >= self.best_m and xtrack_m > self.over_m
+
+    def could_be(self, upper_m: np.ndarray) -> np.ndarray:
+        """Where a point no further from the plan than ``upper_m`` might be cut,
+        with a metre to spare for the rounding of the two measures."""
+        return (upper_m + 1.0 >= self.best_m) & (upper_m + 1.0 > self.over_m)
+
+
+class _CrosstrackWatch:
+    """A :data:`sarmission.tracking.StopCheck` that ends a prediction once a
+    point of it is as far from the plan (the whole planned polyline, as
+    :func:`check_track` measures) as ``cut`` accepts, or once ``so_far_m``
+    (the missions flown before) is: the prediction is causal, so the whole
+    track's cross-track is at least that far too.
+
+    Each point is first measured against the legs flown since the last look
+    (the nearest point of the plan is no further than those): only the few
+    that are then still far enough to matter are measured against the whole
+    plan, so watching costs little beside the flight."""
+
+    def __init__(self, planned: np.ndarray, cut: _Cut, so_far_m: float) -> None:
+        self.planned = planned
+        self.cut = cut
+        self.done = 0  # track points looked at
+        self.laid_seen = 0  # settled stretches accounted for
+        self.leg = 0  # the first leg not yet looked at
+        self.stopped = cut(so_far_m)
+
+    def __call__(
+        self, leg: int, xs: list[float], ys: list[float], laid: list[tuple[int, int]]
+    ) -> bool:
+        n = len(xs)
+        if self.stopped or n - self.done < _WATCH_POINTS:
+            return self.stopped
+        # settled points count as on the plan, as check_track counts them
+        on_plan = np.zeros(n - self.done, bool)
+        for first, k in laid[self.laid_seen :]:
+            on_plan[first - self.done : first - self.done + k] = True
+        self.laid_seen = len(laid)
+        pts = np.column_stack([xs[self.done : n], ys[self.done : n]])[~on_plan]
+        self.done = n
+        lo, hi = max(self.leg - 1, 0), min(leg, len(self.planned) - 2)
+        self.leg = leg
+        if len(pts):
+            upper = _segments_m(pts, self.planned[lo : hi + 1], self.planned[lo + 1 : hi + 2])
+            far = pts[self.cut.could_be(upper)]
+            if len(far):
+                self.stopped = self.cut(float(crosstrack_m(self.planned, far).max()))
+        return self.stopped
+
+
+def _segments_m(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Each point's distance from the nearest of the segments a -> b."""
+    d = b - a
+    len2 = np.maximum((d * d).sum(axis=1), 1e-12)
+    rel = pts[:, None, :] - a[None, :, :]
+    t = np.clip((rel * d[None]).sum(axis=2) / len2, 0.0, 1.0)
+    off = rel - t[:, :, None] * d[None]
+    return np.sqrt((off * off).sum(axis=2)).min(axis=1)
+
+
+def _predicted(
+    site: LocalScenario,
+    missions: Sequence[Mission],
+    l1: L1Settings | NPFGSettings,
+    cut: _Cut | None = None,
+    first: int = 0,
+) -> tuple[tuple[TrackCheck, float] | None, int]:
+    """The worst mission's check (the largest cross-track, the first of equals)
+    and the least zone clearance of ``missions`` flown with ``l1`` (the same
+    figures as :func:`predict_mission` of each), and the worst mission's index.
+
+    None as soon as the largest cross-track is known to be one that ``cut``
+    accepts, with the index of the mission that showed it: the missions are
+    flown from ``first`` on (the one likely to go furthest: the worst of the
+    candidate before), each prediction stopped once it has gone that far."""
+    n = len(missions)
+    order = [first] + [i for i in range(n) if i != first] if 0 <= first < n else list(range(n))
+    worst_m = 0.0
+    flown: list[tuple[np.ndarray, PredictedTrack, np.ndarray] | None] = [None] * n
+    for i in order:
+        xy, speeds = mission_legs(site, missions[i])
+        watch = None if cut is None else _CrosstrackWatch(xy, cut, worst_m)
+        track = _flight(missions[i], xy, speeds, l1, watch)
+        if watch is not None and watch.stopped:
+            return None, i
+        xt = track_crosstrack_m(xy, track.xy, track.settled)
+        worst_m = max(worst_m, float(xt.max()))
+        if cut is not None and cut(worst_m):
+            return None, i
+        flown[i] = (xy, track, xt)
+    xtracks = [float(f[2].max()) for f in flown]
+    w = xtracks.index(max(xtracks))
+    xy, track, xt = flown[w]
+    check = check_track(site, xy, track.xy, track.settled, crosstrack=xt)
+    return (check, min(zone_clearance_m(site, f[1].xy) for f in flown)), w
 
 
 def _plan_clearance_m(site: LocalScenario, missions: Sequence[Mission]) -> float:
     """Least distance of the planned polylines from a zone, minus its margin."""
     return min(zone_clearance_m(site, planned_xy(site, m)) for m in missions)
-
-
-def _worst(checks: Sequence[tuple[TrackCheck, float]]) -> tuple[TrackCheck, float]:
-    check = max((c for c, _ in checks), key=lambda c: c.crosstrack_max_m)
-    return check, min(cl for _, cl in checks)
 
 
 def scenario_tracking(
@@ -234,7 +383,7 @@ def scenario_tracking(
         l1 = _guidance(settings.firmware, PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, roll)
     else:
         l1 = _guidance(settings.firmware, ARDUPLANE_NAVL1_PERIOD_S, ARDUPLANE_WP_RADIUS_M, roll)
-    check, clearance = _worst([predict_mission(site, m, l1)[1:] for m in missions])
+    (check, clearance), _ = _predicted(site, missions, l1)
     return TrackingPlan(
         l1,
         settings.turn_radius_factor,
@@ -308,6 +457,7 @@ def choose_tracking(
         best = (own.predicted_xtrack_m, own, site, path, missions)
     room = 0.0
     own_arcs = (settings.turn_radius_factor, settings.heading_step_deg)
+    worst_first = 0  # the mission that went furthest off (or was cut) in the last prediction
 
     def built(factor: float, step: float, room_m: float):
         tuned = with_arcs(site, factor, step)
@@ -336,6 +486,10 @@ def choose_tracking(
             if factor < settings.turn_radius_factor:
                 continue
             for step in HEADING_STEPS_DEG:
+                if (factor, step) == own_arcs:
+                    # the scenario's own arcs at this room were tried above:
+                    # the same missions, the same predictions, nothing new
+                    continue
                 yield factor, step, built(factor, step, room)
 
     for factor, step, candidate in candidates():
@@ -355,8 +509,18 @@ def choose_tracking(
             PX4_GUIDANCE_CANDIDATES if px4 else GUIDANCE_CANDIDATES
         ):
             l1 = _guidance(settings.firmware, period, accept, roll)
+            # Once a candidate clears the zones, a track at least as far off as
+            # it and beyond the tolerance changes nothing: neither kept nor
+            # returned (and at the first guess, beyond twice the tolerance, it
+            # breaks to the next radius either way). Its prediction stops there.
+            cut = None if best is None else _Cut(best[0], (2 if k == 0 else 1) * tolerance)
             # the clearance is measured from the zones themselves (site), not the grown ones
-            check, clearance = _worst([predict_mission(site, m, l1)[1:] for m in items])
+            got, worst_first = _predicted(site, items, l1, cut, worst_first)
+            if got is None:
+                if k == 0:
+                    break
+                continue
+            check, clearance = got
             xtrack = check.crosstrack_max_m
             plan = TrackingPlan(l1, factor, step, check, clearance, True, tolerance, buffer, room)
             closest = max(closest, clearance)

@@ -79,6 +79,14 @@ def fly_lanes(
         if a == b and k + 1 < len(seq):
             headings[k] = _heading(a, seq[k + 1][0], headings[k])
     airport = (float(site.airport_xy[0]), float(site.airport_xy[1]))
+    # the joins as the lanes end, in one batch (most need no pull-back)
+    air.prepare_transits(
+        [
+            (Pose(*seq[k][1], headings[k]), Pose(*seq[k + 1][0], headings[k + 1]))
+            for k in range(len(seq) - 1)
+        ],
+        radius_m,
+    )
     joins = [_join(air, seq, headings, k, radius_m) for k in range(len(seq) - 1)]
     out, home = airport_legs(
         site,

@@ -569,27 +569,53 @@ def _join_with_room(
     leads = _pulled_ends(stations[i], True, pull_max_m) if i >= 1 else [(0.0, a0)]
     tails = _lane_starts(air, roomy, stations, i + 1, pull_max_m)
     combos = sorted(((da + db, pa, pb) for da, pa in leads for db, pb in tails), key=lambda c: c[0])
+    combos = [c for c in combos if not (roomy.contains(c[1].xy) or roomy.contains(c[2].xy))]
     first = None  # the first clear join, should none leave the one-cell lane clear
-    prepared = 0
+    leaving: dict[Pose, bool] = {}  # whether a way on leaves the one-cell lane clear, per pose
+    readied: set[Pose] = set()  # the ends whose ways on are prepared
+    ahead = [1]  # how many of the next ends' ways on to prepare at once (doubling)
+
+    def leaves(pb: Pose, n: int) -> bool:
+        if pb not in leaving:
+            # most ends of a pass too close leave no way on: the ways on of
+            # the next few ends asked about are prepared in one batch
+            if pb not in readied:
+                ahead[0] = min(2 * ahead[0], ROOM_BATCH)
+                nxt = []
+                for c in combos[n:]:
+                    if c[2] not in readied:
+                        readied.add(c[2])
+                        nxt.append(c[2])
+                        if len(nxt) == ahead[0]:
+                            break
+                roomy.prepare_transits([(q, e) for q in nxt for e in onward], radius_m)
+            leaving[pb] = _leaves(roomy, pb, onward, radius_m, prepared=True)
+        return leaving[pb]
+
+    prepared, batch = 0, 4
     for n, (_, pa, pb) in enumerate(combos):
+        # once a clear join is known, a combo whose end leaves no way on
+        # clear cannot be the answer: its transit is not asked for (the
+        # same answer as asking, far fewer failing transits)
+        wanted = first is None or onward is None
+        if not wanted and pb in leaving and not leaving[pb]:
+            continue
         if n >= prepared:
-            # the Dubins pairs of the next combos' transits in one batch
-            prepared = n + ROOM_BATCH
+            # the Dubins pairs of the next combos' transits in one batch, the
+            # batches growing (a join kept clear is often found in the first few)
+            batch = min(2 * batch, ROOM_BATCH)
+            prepared = n + batch
             roomy.prepare_transits(
-                [
-                    (qa, qb)
-                    for _, qa, qb in combos[n:prepared]
-                    if not (roomy.contains(qa.xy) or roomy.contains(qb.xy))
-                ],
+                [(qa, qb) for _, qa, qb in combos[n:prepared] if wanted or leaving.get(qb, True)],
                 radius_m,
             )
-        if roomy.contains(pa.xy) or roomy.contains(pb.xy):
+        if not wanted and not leaves(pb, n):
             continue
         try:
             pieces = roomy.transit(pa, pb, radius_m, last_resort=False)
         except PlanningError:
             continue
-        if onward is not None and not _leaves(roomy, pb, onward, radius_m):
+        if onward is not None and not leaves(pb, n):
             first = first or (pa, pb, pieces)
             continue
         first = (pa, pb, pieces)
@@ -614,10 +640,13 @@ def _lane_starts(
     return _pulled_ends(lane, False, pull_max_m)
 
 
-def _leaves(air: Airspace, pose: Pose, ends: list[Pose], radius_m: float) -> bool:
-    """Some transit from ``pose`` to one of ``ends`` is clear of ``air``."""
+def _leaves(
+    air: Airspace, pose: Pose, ends: list[Pose], radius_m: float, prepared: bool = False
+) -> bool:
+    """Some transit from ``pose`` to one of ``ends`` is clear of ``air``
+    (``prepared``: their transits are prepared already)."""
     for n, q in enumerate(ends):
-        if n % ROOM_BATCH == 0:  # the next ends' transits prepared in one batch
+        if n % ROOM_BATCH == 0 and not prepared:  # the next ends' transits in one batch
             air.prepare_transits([(pose, e) for e in ends[n : n + ROOM_BATCH]], radius_m)
         try:
             air.transit(pose, q, radius_m, last_resort=False)
@@ -923,9 +952,17 @@ def join_pulling_back(
     (a0, a1), (b0, b1) = ends[i], ends[i + 1]
     ha, hb = headings
     first: PlanningError | None = None
-    for f in (0.0, *PULL_BACK):
-        ea = _moved(a1, a0, min(f * radius_m, 0.5 * math.dist(a0, a1)))
-        sb = _moved(b0, b1, min(f * radius_m, 0.5 * math.dist(b0, b1)))
+    tries = [
+        (
+            f,
+            _moved(a1, a0, min(f * radius_m, 0.5 * math.dist(a0, a1))),
+            _moved(b0, b1, min(f * radius_m, 0.5 * math.dist(b0, b1))),
+        )
+        for f in (0.0, *PULL_BACK)
+    ]
+    for f, ea, sb in tries:
+        if f == PULL_BACK[0]:  # the ends as they are failed: the pulls' transits in one batch
+            air.prepare_transits([(Pose(*a, ha), Pose(*b, hb)) for _, a, b in tries[1:]], radius_m)
         try:
             pieces = air.transit(
                 Pose(*ea, ha),

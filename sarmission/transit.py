@@ -819,7 +819,10 @@ class Airspace:
         per-call cost of the bulk geometry is what a query at a time pays)."""
         pairs: list[tuple[Pose, Pose]] = []
         around: dict[tuple[XY, XY], list[list[XY]]] = {}  # the polylines, per end points
-        for start, end in queries:
+        cache = self._transit_cache
+        for start, end in dict.fromkeys(queries):
+            if (start, end, radius_m, False) in cache or (start, end, radius_m, True) in cache:
+                continue  # answered already
             a, b = start.xy, end.xy
             pairs.append((start, end))
             if (a, b) not in around:

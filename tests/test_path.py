@@ -374,3 +374,78 @@ def test_room_beside_a_zone_never_brings_the_path_closer(gap, dx, room, radius, 
     keep_out = site.zones[0].keep_out
     plain_m = LineString(plain.xy()).distance(keep_out)
     assert LineString(roomy.xy()).distance(keep_out) >= min(room, plain_m) - 1e-6
+
+
+def _plain_join_with_room(air, roomy, stations, i, radius_m, reach_m, far_m, joins, pull_max_m):
+    """The join kept out of the room as its docstring says it is found: every
+    combo in order of total pull, its transit asked, then whether the way on
+    from a one-cell lane is clear; nothing skipped, nothing prepared."""
+    from sarmission import path as P
+
+    if roomy is None:
+        return P._join(air, stations, i, radius_m, reach_m, far_m, joins)
+    a0, b0 = stations[i][-1], stations[i + 1][0]
+    onward = None
+    if len(stations[i + 1]) == 1 and i + 2 < len(stations):
+        onward = P._lane_starts(air, roomy, stations, i + 2, pull_max_m)
+        onward = [q for _, q in onward if not roomy.contains(q.xy)]
+    if not roomy.contains(a0.xy) and not roomy.contains(b0.xy):
+        saved = (list(stations[i]), list(stations[i + 1]), list(joins[i - 1]) if i else None)
+        try:
+            pieces = P._join(roomy, stations, i, radius_m, reach_m, far_m, joins)
+            if onward is None or P._leaves(roomy, stations[i + 1][0], onward, radius_m):
+                return pieces
+        except PlanningError:
+            pass
+        stations[i][:], stations[i + 1][:] = saved[0], saved[1]
+        if saved[2] is not None:
+            joins[i - 1] = saved[2]
+    leads = P._pulled_ends(stations[i], True, pull_max_m) if i >= 1 else [(0.0, a0)]
+    tails = P._lane_starts(air, roomy, stations, i + 1, pull_max_m)
+    combos = sorted(((da + db, pa, pb) for da, pa in leads for db, pb in tails), key=lambda c: c[0])
+    first = None
+    for _, pa, pb in combos:
+        if roomy.contains(pa.xy) or roomy.contains(pb.xy):
+            continue
+        try:
+            pieces = roomy.transit(pa, pb, radius_m, last_resort=False)
+        except PlanningError:
+            continue
+        if onward is not None and not any(_clear_transit(roomy, pb, q, radius_m) for q in onward):
+            first = first or (pa, pb, pieces)
+            continue
+        first = (pa, pb, pieces)
+        break
+    if first is None:
+        return P._join(air, stations, i, radius_m, reach_m, far_m, joins)
+    stations[i][-1], stations[i + 1][0], pieces = first
+    return pieces
+
+
+def _clear_transit(air, a, b, radius_m):
+    try:
+        air.transit(a, b, radius_m, last_resort=False)
+    except PlanningError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("method", ["square", "classic-dp"])
+def test_a_room_build_flies_the_joins_the_plain_search_finds(method, monkeypatch):
+    """The joins kept out of the room skip combos that cannot be the answer
+    and prepare transits in batches: the path is the one the plain search,
+    every combo asked in order, gives (classic-dp's route has one-cell lanes
+    beside the zones, whose way on is asked too)."""
+    from sarmission import path as P
+    from sarmission.planners import get_planner
+
+    file = "tests/data/uav_two_zones.toml"
+    site = localize(load_scenario(file))
+    grid = build_grid(site)
+    route = get_planner(method).plan(site, grid)
+    fast = build_path(localize(load_scenario(file)), grid, route, zone_room_m=50.0)
+    monkeypatch.setattr(P, "_join_with_room", _plain_join_with_room)
+    plain = build_path(localize(load_scenario(file)), grid, route, zone_room_m=50.0)
+    assert len(fast.points) == len(plain.points)
+    assert np.abs(fast.xy() - plain.xy()).max() <= 1e-6
+    assert [p.phase for p in fast.points] == [p.phase for p in plain.points]

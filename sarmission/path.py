@@ -797,31 +797,63 @@ def _settings(site: LocalScenario) -> tuple[float, float]:
     )
 
 
+class _Shared:
+    """An airspace and the keep-out polygons it was built from (held, so
+    their ids name them while it lives)."""
+
+    __slots__ = ("__weakref__", "air", "sources")
+
+    def __init__(self, sources: tuple, air: Airspace) -> None:
+        self.sources, self.air = sources, air
+
+
+# (keep-out ids, margin key) -> _Shared, alive while a scenario object uses it
+_SHARED: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+
+
+def _airspace(site: LocalScenario, key: float | tuple, build) -> Airspace:
+    """The airspace ``build()`` makes for ``site``, kept per scenario object
+    and ``key``, and shared by the scenario objects with the very same
+    keep-out polygons (the arc settings the tracking stage tries keep the
+    zones: with the same margin the transits are the same)."""
+    by_margin = _AIRSPACES.setdefault(site, {})
+    if key not in by_margin:
+        sources = tuple(z.keep_out for z in site.zones)
+        shared_key = (tuple(id(p) for p in sources), key)
+        shared = _SHARED.get(shared_key)
+        if shared is None or any(a is not b for a, b in zip(shared.sources, sources, strict=True)):
+            shared = _Shared(sources, build())
+            _SHARED[shared_key] = shared
+        by_margin[key] = shared
+    return by_margin[key].air
+
+
 def path_airspace(site: LocalScenario) -> Airspace:
     """The keep-outs of ``site`` as the path stage checks them, with the
     visibility graphs and the transit answers it has found so far: built once
-    per scenario object and shared by every route flown over it (the methods
-    of one plan, the lane candidates a planner compares)."""
+    per set of keep-outs and margin, shared by every route flown over it (the
+    methods of one plan, the lane candidates a planner compares, the arc
+    settings of the tracking stage with that margin)."""
     fly_r, step = _settings(site)
     inner_m = plan_radius_m(fly_r, step) - fly_r
-    by_margin = _AIRSPACES.setdefault(site, {})
-    if inner_m not in by_margin:
-        by_margin[inner_m] = Airspace([z.keep_out for z in site.zones], inner_margin_m=inner_m)
-    return by_margin[inner_m]
+    return _airspace(
+        site, inner_m, lambda: Airspace([z.keep_out for z in site.zones], inner_margin_m=inner_m)
+    )
 
 
 def room_airspace(site: LocalScenario, room_m: float) -> Airspace:
     """:func:`path_airspace` with every keep-out grown by ``room_m``: where the
     turns keep out of when the autopilot's track needs room beside a zone
-    (sarmission.trackplan); built once per scenario object and room."""
+    (sarmission.trackplan); built once per set of keep-outs, margin and room."""
     fly_r, step = _settings(site)
     inner_m = plan_radius_m(fly_r, step) - fly_r
-    by_margin = _AIRSPACES.setdefault(site, {})
-    key = (inner_m, room_m)
-    if key not in by_margin:
-        grown = [outer_buffer(z.keep_out, room_m) for z in site.zones]
-        by_margin[key] = Airspace(grown, inner_margin_m=inner_m)
-    return by_margin[key]
+    return _airspace(
+        site,
+        (inner_m, room_m),
+        lambda: Airspace(
+            [outer_buffer(z.keep_out, room_m) for z in site.zones], inner_margin_m=inner_m
+        ),
+    )
 
 
 def build_path(

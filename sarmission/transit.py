@@ -92,6 +92,9 @@ def _pairs_from(i0: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     return i, j
 
 
+ROUNDABOUT_BATCH = 32  # legs of the last-resort search solved at once
+
+
 class TransitGraph:
     """Reusable shortest-path oracle for one set of keep-out polygons (metres)."""
 
@@ -905,6 +908,19 @@ class Airspace:
                 budget -= 1
                 if budget < 0:
                     return None
+                if (states[u], states[v], radius_m) not in self._pair_cache:
+                    # this leg and the next ones in line solved in one batch
+                    # (the same legs flown, in the same order)
+                    ahead = heapq.nsmallest(ROUNDABOUT_BATCH, heap)
+                    self.prepare_pairs(
+                        [(states[u], states[v])]
+                        + [
+                            (states[a], states[b])
+                            for _, _, b, a in ahead
+                            if a >= 0 and b not in done
+                        ],
+                        radius_m,
+                    )
                 path = self.best_dubins([states[u]], [states[v]], radius_m)
                 if path is None:
                     continue

@@ -449,3 +449,21 @@ def test_a_room_build_flies_the_joins_the_plain_search_finds(method, monkeypatch
     assert len(fast.points) == len(plain.points)
     assert np.abs(fast.xy() - plain.xy()).max() <= 1e-6
     assert [p.phase for p in fast.points] == [p.phase for p in plain.points]
+
+
+def test_scenario_objects_with_the_same_keep_outs_share_their_airspace():
+    """The tracking stage rebuilds the path on copies of the scenario (other
+    arcs, room beside the zones): with the same keep-outs and margin they fly
+    the transits already found; other keep-outs or margins get their own."""
+    from sarmission.path import path_airspace, room_airspace
+    from sarmission.trackplan import with_arcs, with_zone_room
+
+    site = localize(load_scenario("tests/data/uav_two_zones.toml"))
+    mission = site.scenario.mission
+    same = with_arcs(site, mission.turn_radius_factor, mission.heading_step_deg)
+    assert same is not site
+    assert path_airspace(same) is path_airspace(site)
+    assert room_airspace(same, 30.0) is room_airspace(site, 30.0)
+    assert room_airspace(site, 30.0) is not room_airspace(site, 50.0)
+    assert path_airspace(with_arcs(site, 1.3, 15.0)) is not path_airspace(site)
+    assert path_airspace(with_zone_room(site, 30.0)) is not path_airspace(site)

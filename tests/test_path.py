@@ -431,15 +431,16 @@ def _clear_transit(air, a, b, radius_m):
 
 
 @pytest.mark.parametrize("method", ["square", "classic-dp"])
-def test_a_room_build_flies_the_joins_the_plain_search_finds(method, monkeypatch):
+def test_a_room_build_flies_the_joins_the_plain_search_finds(method, monkeypatch, tmp_path):
     """The joins kept out of the room skip combos that cannot be the answer
     and prepare transits in batches: the path is the one the plain search,
-    every combo asked in order, gives (classic-dp's route has one-cell lanes
-    beside the zones, whose way on is asked too)."""
+    every combo asked in order, gives (on the UAV bench case classic-dp's
+    route has one-cell lanes beside the zones, whose way on is asked too)."""
+    from bench.cases import Case
     from sarmission import path as P
     from sarmission.planners import get_planner
 
-    file = "tests/data/uav_two_zones.toml"
+    file = Case(300, "uav", True).write(tmp_path)
     site = localize(load_scenario(file))
     grid = build_grid(site)
     route = get_planner(method).plan(site, grid)

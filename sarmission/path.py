@@ -569,7 +569,16 @@ def _join_with_room(
     leads = _pulled_ends(stations[i], True, pull_max_m) if i >= 1 else [(0.0, a0)]
     tails = _lane_starts(air, roomy, stations, i + 1, pull_max_m)
     combos = sorted(((da + db, pa, pb) for da, pa in leads for db, pb in tails), key=lambda c: c[0])
-    combos = [c for c in combos if not (roomy.contains(c[1].xy) or roomy.contains(c[2].xy))]
+    inside: dict[tuple[float, float], bool] = {}  # roomy.contains, per point (few per join)
+
+    def clear(c: tuple) -> bool:
+        for p in (c[1].xy, c[2].xy):
+            if p not in inside:
+                inside[p] = roomy.contains(p)
+            if inside[p]:
+                return False
+        return True
+
     first = None  # the first clear join, should none leave the one-cell lane clear
     leaving: dict[Pose, bool] = {}  # whether a way on leaves the one-cell lane clear, per pose
     readied: set[Pose] = set()  # the ends whose ways on are prepared
@@ -583,7 +592,7 @@ def _join_with_room(
                 ahead[0] = min(2 * ahead[0], ROOM_BATCH)
                 nxt = []
                 for c in combos[n:]:
-                    if c[2] not in readied:
+                    if c[2] not in readied and clear(c):
                         readied.add(c[2])
                         nxt.append(c[2])
                         if len(nxt) == ahead[0]:
@@ -592,7 +601,7 @@ def _join_with_room(
             leaving[pb] = _leaves(roomy, pb, onward, radius_m, prepared=True)
         return leaving[pb]
 
-    prepared, batch = 0, 4
+    prepared = 0
     for n, (_, pa, pb) in enumerate(combos):
         # once a clear join is known, a combo whose end leaves no way on
         # clear cannot be the answer: its transit is not asked for (the
@@ -601,14 +610,18 @@ def _join_with_room(
         if not wanted and pb in leaving and not leaving[pb]:
             continue
         if n >= prepared:
-            # the Dubins pairs of the next combos' transits in one batch, the
-            # batches growing (a join kept clear is often found in the first few)
-            batch = min(2 * batch, ROOM_BATCH)
-            prepared = n + batch
+            # the Dubins pairs of the next combos' transits in one batch
+            prepared = n + ROOM_BATCH
             roomy.prepare_transits(
-                [(qa, qb) for _, qa, qb in combos[n:prepared] if wanted or leaving.get(qb, True)],
+                [
+                    (c[1], c[2])
+                    for c in combos[n:prepared]
+                    if clear(c) and (wanted or leaving.get(c[2], True))
+                ],
                 radius_m,
             )
+        if not clear(combos[n]):
+            continue
         if not wanted and not leaves(pb, n):
             continue
         try:

@@ -569,27 +569,66 @@ def _join_with_room(
     leads = _pulled_ends(stations[i], True, pull_max_m) if i >= 1 else [(0.0, a0)]
     tails = _lane_starts(air, roomy, stations, i + 1, pull_max_m)
     combos = sorted(((da + db, pa, pb) for da, pa in leads for db, pb in tails), key=lambda c: c[0])
+    inside: dict[tuple[float, float], bool] = {}  # roomy.contains, per point (few per join)
+
+    def clear(c: tuple) -> bool:
+        for p in (c[1].xy, c[2].xy):
+            if p not in inside:
+                inside[p] = roomy.contains(p)
+            if inside[p]:
+                return False
+        return True
+
     first = None  # the first clear join, should none leave the one-cell lane clear
+    leaving: dict[Pose, bool] = {}  # whether a way on leaves the one-cell lane clear, per pose
+    readied: set[Pose] = set()  # the ends whose ways on are prepared
+    ahead = [1]  # how many of the next ends' ways on to prepare at once (doubling)
+
+    def leaves(pb: Pose, n: int) -> bool:
+        if pb not in leaving:
+            # most ends of a pass too close leave no way on: the ways on of
+            # the next few ends asked about are prepared in one batch
+            if pb not in readied:
+                ahead[0] = min(2 * ahead[0], ROOM_BATCH)
+                nxt = []
+                for c in combos[n:]:
+                    if c[2] not in readied and clear(c):
+                        readied.add(c[2])
+                        nxt.append(c[2])
+                        if len(nxt) == ahead[0]:
+                            break
+                roomy.prepare_transits([(q, e) for q in nxt for e in onward], radius_m)
+            leaving[pb] = _leaves(roomy, pb, onward, radius_m, prepared=True)
+        return leaving[pb]
+
     prepared = 0
     for n, (_, pa, pb) in enumerate(combos):
+        # once a clear join is known, a combo whose end leaves no way on
+        # clear cannot be the answer: its transit is not asked for (the
+        # same answer as asking, far fewer failing transits)
+        wanted = first is None or onward is None
+        if not wanted and pb in leaving and not leaving[pb]:
+            continue
         if n >= prepared:
             # the Dubins pairs of the next combos' transits in one batch
             prepared = n + ROOM_BATCH
             roomy.prepare_transits(
                 [
-                    (qa, qb)
-                    for _, qa, qb in combos[n:prepared]
-                    if not (roomy.contains(qa.xy) or roomy.contains(qb.xy))
+                    (c[1], c[2])
+                    for c in combos[n:prepared]
+                    if clear(c) and (wanted or leaving.get(c[2], True))
                 ],
                 radius_m,
             )
-        if roomy.contains(pa.xy) or roomy.contains(pb.xy):
+        if not clear(combos[n]):
+            continue
+        if not wanted and not leaves(pb, n):
             continue
         try:
             pieces = roomy.transit(pa, pb, radius_m, last_resort=False)
         except PlanningError:
             continue
-        if onward is not None and not _leaves(roomy, pb, onward, radius_m):
+        if onward is not None and not leaves(pb, n):
             first = first or (pa, pb, pieces)
             continue
         first = (pa, pb, pieces)
@@ -614,10 +653,13 @@ def _lane_starts(
     return _pulled_ends(lane, False, pull_max_m)
 
 
-def _leaves(air: Airspace, pose: Pose, ends: list[Pose], radius_m: float) -> bool:
-    """Some transit from ``pose`` to one of ``ends`` is clear of ``air``."""
+def _leaves(
+    air: Airspace, pose: Pose, ends: list[Pose], radius_m: float, prepared: bool = False
+) -> bool:
+    """Some transit from ``pose`` to one of ``ends`` is clear of ``air``
+    (``prepared``: their transits are prepared already)."""
     for n, q in enumerate(ends):
-        if n % ROOM_BATCH == 0:  # the next ends' transits prepared in one batch
+        if n % ROOM_BATCH == 0 and not prepared:  # the next ends' transits in one batch
             air.prepare_transits([(pose, e) for e in ends[n : n + ROOM_BATCH]], radius_m)
         try:
             air.transit(pose, q, radius_m, last_resort=False)
@@ -768,31 +810,63 @@ def _settings(site: LocalScenario) -> tuple[float, float]:
     )
 
 
+class _Shared:
+    """An airspace and the keep-out polygons it was built from (held, so
+    their ids name them while it lives)."""
+
+    __slots__ = ("__weakref__", "air", "sources")
+
+    def __init__(self, sources: tuple, air: Airspace) -> None:
+        self.sources, self.air = sources, air
+
+
+# (keep-out ids, margin key) -> _Shared, alive while a scenario object uses it
+_SHARED: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+
+
+def _airspace(site: LocalScenario, key: float | tuple, build) -> Airspace:
+    """The airspace ``build()`` makes for ``site``, kept per scenario object
+    and ``key``, and shared by the scenario objects with the very same
+    keep-out polygons (the arc settings the tracking stage tries keep the
+    zones: with the same margin the transits are the same)."""
+    by_margin = _AIRSPACES.setdefault(site, {})
+    if key not in by_margin:
+        sources = tuple(z.keep_out for z in site.zones)
+        shared_key = (tuple(id(p) for p in sources), key)
+        shared = _SHARED.get(shared_key)
+        if shared is None or any(a is not b for a, b in zip(shared.sources, sources, strict=True)):
+            shared = _Shared(sources, build())
+            _SHARED[shared_key] = shared
+        by_margin[key] = shared
+    return by_margin[key].air
+
+
 def path_airspace(site: LocalScenario) -> Airspace:
     """The keep-outs of ``site`` as the path stage checks them, with the
     visibility graphs and the transit answers it has found so far: built once
-    per scenario object and shared by every route flown over it (the methods
-    of one plan, the lane candidates a planner compares)."""
+    per set of keep-outs and margin, shared by every route flown over it (the
+    methods of one plan, the lane candidates a planner compares, the arc
+    settings of the tracking stage with that margin)."""
     fly_r, step = _settings(site)
     inner_m = plan_radius_m(fly_r, step) - fly_r
-    by_margin = _AIRSPACES.setdefault(site, {})
-    if inner_m not in by_margin:
-        by_margin[inner_m] = Airspace([z.keep_out for z in site.zones], inner_margin_m=inner_m)
-    return by_margin[inner_m]
+    return _airspace(
+        site, inner_m, lambda: Airspace([z.keep_out for z in site.zones], inner_margin_m=inner_m)
+    )
 
 
 def room_airspace(site: LocalScenario, room_m: float) -> Airspace:
     """:func:`path_airspace` with every keep-out grown by ``room_m``: where the
     turns keep out of when the autopilot's track needs room beside a zone
-    (sarmission.trackplan); built once per scenario object and room."""
+    (sarmission.trackplan); built once per set of keep-outs, margin and room."""
     fly_r, step = _settings(site)
     inner_m = plan_radius_m(fly_r, step) - fly_r
-    by_margin = _AIRSPACES.setdefault(site, {})
-    key = (inner_m, room_m)
-    if key not in by_margin:
-        grown = [outer_buffer(z.keep_out, room_m) for z in site.zones]
-        by_margin[key] = Airspace(grown, inner_margin_m=inner_m)
-    return by_margin[key]
+    return _airspace(
+        site,
+        (inner_m, room_m),
+        lambda: Airspace(
+            [outer_buffer(z.keep_out, room_m) for z in site.zones], inner_margin_m=inner_m
+        ),
+    )
 
 
 def build_path(
@@ -923,9 +997,17 @@ def join_pulling_back(
     (a0, a1), (b0, b1) = ends[i], ends[i + 1]
     ha, hb = headings
     first: PlanningError | None = None
-    for f in (0.0, *PULL_BACK):
-        ea = _moved(a1, a0, min(f * radius_m, 0.5 * math.dist(a0, a1)))
-        sb = _moved(b0, b1, min(f * radius_m, 0.5 * math.dist(b0, b1)))
+    tries = [
+        (
+            f,
+            _moved(a1, a0, min(f * radius_m, 0.5 * math.dist(a0, a1))),
+            _moved(b0, b1, min(f * radius_m, 0.5 * math.dist(b0, b1))),
+        )
+        for f in (0.0, *PULL_BACK)
+    ]
+    for f, ea, sb in tries:
+        if f == PULL_BACK[0]:  # the ends as they are failed: the pulls' transits in one batch
+            air.prepare_transits([(Pose(*a, ha), Pose(*b, hb)) for _, a, b in tries[1:]], radius_m)
         try:
             pieces = air.transit(
                 Pose(*ea, ha),

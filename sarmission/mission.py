@@ -53,12 +53,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
+import numpy as np
 import shapely
 from pymavlink.dialects.v20 import common as mavlink
 from pyproj import Geod
 from shapely.geometry import Polygon
 
+from sarmission.dubins import Pose
 from sarmission.errors import PlanningError
 from sarmission.types import (
     CircleZone,
@@ -74,6 +77,9 @@ from sarmission.types import (
     PathPoint,
     Phase,
 )
+
+if TYPE_CHECKING:
+    from sarmission.path import SortieLeg
 
 XY = tuple[float, float]
 Transit = Callable[[XY, XY], Sequence[XY]]
@@ -134,22 +140,31 @@ def fitting_fence(site: LocalScenario) -> tuple[FencePolygon | FenceCircle, ...]
 
 
 def build_missions(
-    site: LocalScenario, path: FlightPath, transit: Transit | None = None
+    site: LocalScenario,
+    path: FlightPath,
+    transit: Transit | None = None,
+    leg: SortieLeg | None = None,
 ) -> list[Mission]:
     """The mission(s) flying ``path``; one unless the scenario allows a split.
 
     Without ``MissionSettings.split`` a mission over the item limit or the
     usable endurance raises :class:`PlanningError`. With it, the search part
-    is cut into sorties, each with its own take-off and landing; ``transit``
-    (default: the shortest zone-free polyline of :mod:`sarmission.transit`)
-    gives the flight from the airport to where a sortie's search resumes and
-    back. A flight closer to a fence than the fence tolerance, by ArduPilot's
+    is cut into sorties, each with its own take-off and landing. A sortie
+    flies from its climb fix to where its search resumes, and from where it
+    breaks off to its approach fix, as the path stage flies its transits
+    (``leg``, default :class:`sarmission.path.SortieLeg` of ``site``): turns
+    at the path's radius from the runway heading onto the heading of the
+    search leg it resumes, and from the heading it breaks off on back onto
+    the runway heading. ``transit`` (a function of two points giving a
+    zone-free polyline, such as :meth:`sarmission.transit.TransitGraph.
+    shortest_path`) flies them as that polyline instead, corners and all:
+    not flyable at the turn radius, for callers that ask for it. A flight closer to a fence than the fence tolerance, by ArduPilot's
     or the ellipsoid's distances, raises PlanningError too
     (:mod:`sarmission.fence_clearance`).
     """
     fence = fitting_fence(site)
     mission = _mission(site, path, fence, name=site.scenario.name)
-    missions = _fitting_missions(site, path, fence, mission, transit)
+    missions = _fitting_missions(site, path, fence, mission, transit, leg)
     if site.zones and all(z.fence_margin_m is not None for z in site.zones):
         from sarmission.fence_clearance import check_mission_clearance
 
@@ -157,7 +172,7 @@ def build_missions(
     return missions
 
 
-def _fitting_missions(site, path, fence, mission, transit) -> list[Mission]:
+def _fitting_missions(site, path, fence, mission, transit, leg) -> list[Mission]:
     settings = site.scenario.mission
     count = 1 + len(mission.items)
     time_s = flight_time_s(site, path)
@@ -181,7 +196,13 @@ def _fitting_missions(site, path, fence, mission, transit) -> list[Mission]:
             "set split = true to fly it in several sorties, shrink the area, "
             "or use a larger sensor radius",
         )
-    return _split(site, path, fence, transit or _default_transit(site))
+    if transit is not None:
+        return _split(site, path, fence, *_polyline_ends(site, path, transit))
+    if leg is None:
+        from sarmission.path import SortieLeg
+
+        leg = SortieLeg(site)
+    return _split(site, path, fence, *_flyable_ends(site, path, leg))
 
 
 def mission_stats(mission: Mission) -> MissionStats:
@@ -433,21 +454,15 @@ def _is_search_leg(a: PathPoint, b: PathPoint) -> bool:
 # Splitting into sorties.
 
 
-def _default_transit(site: LocalScenario) -> Transit:
-    from sarmission.transit import TransitGraph
+# A sortie's flight out: climb fix (or airport) -> the point its search
+# resumes at, both included; and home: the point it breaks off at -> its
+# approach fix (or airport), both included.
+LegLine = Callable[[int], Sequence[XY]]
 
-    graph = TransitGraph([z.keep_out for z in site.zones])
-    return graph.shortest_path
 
-
-def _split(
-    site: LocalScenario,
-    path: FlightPath,
-    fence: tuple[FencePolygon | FenceCircle, ...],
-    transit: Transit,
-) -> list[Mission]:
-    settings = site.scenario.mission
-    usable_s = usable_endurance_s(site)
+def _runway_ends(site: LocalScenario, path: FlightPath) -> tuple[XY, XY, int, int]:
+    """The climb fix and the approach fix of ``path`` (the airport where it
+    has none), and the indices of its first and last search points."""
     pts = path.points
     search_idx = [i for i, p in enumerate(pts) if p.phase == Phase.SEARCH]
     if len(search_idx) < 2:
@@ -456,21 +471,125 @@ def _split(
             "raise max_items or the endurance, or shorten the transit",
         )
     first, last = search_idx[0], search_idx[-1]
-    airport = site.airport_xy
-    out_cache: dict[int, tuple[PathPoint, ...]] = {}
-    home_cache: dict[int, tuple[PathPoint, ...]] = {}
-
     # Every sortie keeps the path's runway ends: take-off to its climb fix
     # (point 1), and from its approach fix (point -2) to the landing.
+    airport = (float(site.airport_xy[0]), float(site.airport_xy[1]))
     climb = (pts[1].x_m, pts[1].y_m) if first > 1 else airport
     approach = (pts[-2].x_m, pts[-2].y_m) if last < len(pts) - 2 else airport
+    return climb, approach, first, last
+
+
+def _polyline_ends(
+    site: LocalScenario, path: FlightPath, transit: Transit
+) -> tuple[LegLine, LegLine]:
+    """The sorties' flights out and home as ``transit``'s polylines."""
+    pts = path.points
+    climb, approach, _, _ = _runway_ends(site, path)
+    return (
+        lambda a: transit(climb, (pts[a].x_m, pts[a].y_m)),
+        lambda b: transit((pts[b].x_m, pts[b].y_m), approach),
+    )
+
+
+def _flyable_ends(site: LocalScenario, path: FlightPath, leg: SortieLeg) -> tuple[LegLine, LegLine]:
+    """The sorties' flights out and home as the path stage flies a transit:
+    from the climb fix on the runway heading to the resume point on the
+    heading of the search chord that leaves it, and from the break point on
+    the heading of the chord that reaches it to the approach fix on the
+    runway heading (where the path has no runway end, the heading straight
+    at the other end).
+
+    Each vertex of the curve keeps the fillet rule; where the polyline meets
+    the path's own chords it keeps it only if it arrives (leaves) near enough
+    their heading. Where it does not (the path's chord there is short, part
+    of an arc of the search), the curve ends one straight chord short of the
+    resume point, or begins one after the break point, on that heading
+    (:attr:`SortieLeg.chord_max_m`): a long chord next to a curve keeps the
+    rule whatever the chord after it, at the cost of one waypoint."""
+    from sarmission.path import corner_fillet_radii
+
+    pts = path.points
+    climb, approach, first, last = _runway_ends(site, path)
+    fly_r = path.min_turn_radius_m * (1.0 - 1e-9)
+    lead_m = leg.chord_max_m * (1.0 + 1e-6) + 1e-3
+    # the runway chords next to the fixes (none without a runway end)
+    before_climb = [(pts[0].x_m, pts[0].y_m)] if first > 1 else []
+    after_approach = [(pts[-1].x_m, pts[-1].y_m)] if last < len(pts) - 2 else []
+
+    def heading(p: XY, q: XY) -> float:
+        return math.atan2(q[1] - p[1], q[0] - p[0])
+
+    def xy(i: int) -> XY:
+        return (pts[i].x_m, pts[i].y_m)
+
+    climb_h = heading(before_climb[0], climb) if before_climb else None
+    approach_h = heading(approach, after_approach[0]) if after_approach else None
+
+    def flyable(line) -> bool:
+        return bool(np.all(corner_fillet_radii(line) >= fly_r))
+
+    def first_flyable(tries, around) -> list[XY]:
+        """The first of ``tries`` (thunks giving a polyline) flyable between
+        the chords ``around`` adds, else the first that could be flown at all;
+        PlanningError when none could."""
+        fallback: list[XY] | None = None
+        error: PlanningError | None = None
+        for attempt in tries:
+            try:
+                line = [(float(x), float(y)) for x, y in attempt()]
+            except PlanningError as exc:
+                error = error or exc
+                continue
+            if flyable(around(line)):
+                return line
+            fallback = fallback or line
+        if fallback is None:
+            assert error is not None
+            raise error
+        return fallback
+
+    def out_line(a: int) -> Sequence[XY]:
+        at, h = xy(a), heading(xy(a), xy(a + 1))
+        start = Pose(*climb, heading(climb, at) if climb_h is None else climb_h)
+        back = (at[0] - lead_m * math.cos(h), at[1] - lead_m * math.sin(h))
+        tries = [lambda: leg(start, Pose(*at, h))]
+        if leg.segment_clear(back, at):
+            tries.append(lambda: [*leg(start, Pose(*back, h)), at])
+        return first_flyable(tries, lambda line: [*before_climb, *line, xy(a + 1)])
+
+    def home_line(b: int) -> Sequence[XY]:
+        at, h = xy(b), heading(xy(b - 1), xy(b))
+        end = Pose(*approach, heading(at, approach) if approach_h is None else approach_h)
+        ahead = (at[0] + lead_m * math.cos(h), at[1] + lead_m * math.sin(h))
+        tries = [lambda: leg(Pose(*at, h), end)]
+        if leg.segment_clear(at, ahead):
+            tries.append(lambda: [at, *leg(Pose(*ahead, h), end)])
+        return first_flyable(tries, lambda line: [xy(b - 1), *line, *after_approach])
+
+    return out_line, home_line
+
+
+def _split(
+    site: LocalScenario,
+    path: FlightPath,
+    fence: tuple[FencePolygon | FenceCircle, ...],
+    out_line: LegLine,
+    home_line: LegLine,
+) -> list[Mission]:
+    settings = site.scenario.mission
+    usable_s = usable_endurance_s(site)
+    pts = path.points
+    search_idx = [i for i, p in enumerate(pts) if p.phase == Phase.SEARCH]
+    _, _, first, last = _runway_ends(site, path)
+    out_cache: dict[int, tuple[PathPoint, ...]] = {}
+    home_cache: dict[int, tuple[PathPoint, ...]] = {}
 
     def out_leg(a: int) -> tuple[PathPoint, ...]:
         if a == first:
             return pts[:first]
         if a not in out_cache:
-            line = transit(climb, (pts[a].x_m, pts[a].y_m))
-            head = (pts[0],) if climb != airport else ()
+            line = out_line(a)
+            head = (pts[0],) if first > 1 else ()
             out_cache[a] = head + tuple(PathPoint(x, y, Phase.TRANSIT_OUT) for x, y in line[:-1])
         return out_cache[a]
 
@@ -478,15 +597,27 @@ def _split(
         if b == last:
             return pts[last + 1 :]
         if b not in home_cache:
-            line = transit((pts[b].x_m, pts[b].y_m), approach)
-            tail = (pts[-1],) if approach != airport else ()
+            line = home_line(b)
+            tail = (pts[-1],) if last < len(pts) - 2 else ()
             home_cache[b] = tuple(PathPoint(x, y, Phase.TRANSIT_HOME) for x, y in line[1:]) + tail
         return home_cache[b]
 
     def sortie(a: int, b: int) -> FlightPath:
         return FlightPath(out_leg(a) + pts[a : b + 1] + home_leg(b), path.min_turn_radius_m)
 
+    def reachable(b: int) -> bool:
+        """A sortie can break off at ``b`` and the next one resume there."""
+        try:
+            home_leg(b)
+            if b != last:
+                out_leg(b)
+        except PlanningError:
+            return False  # no flight between the airport and this end
+        return True
+
     def fits(a: int, b: int) -> bool:
+        if not reachable(b):
+            return False
         sub = sortie(a, b)
         if 1 + _item_count(site, sub.points) > settings.max_items:
             return False
@@ -499,6 +630,10 @@ def _split(
     while a != last:
         ka = pos[a]
         lo, hi = ka + 1, len(search_idx) - 1
+        # the nearest end the flights to and from the airport reach (a search
+        # point whose pose leaves no room to turn beside a zone is passed)
+        while lo < hi and not reachable(search_idx[lo]):
+            lo += 1
         if not fits(a, search_idx[lo]):
             raise PlanningError(
                 f"a sortie cannot fly even one search leg from point {a} within "

@@ -895,6 +895,49 @@ def airport_legs(
     return out, home
 
 
+class SortieLeg:
+    """The flight between two poses as :func:`build_path` flies its transits,
+    for a split mission's sorties (sarmission.mission): called with (pose,
+    pose), the waypoint polyline (n, 2) from the one to the other, both
+    included, turning at the plan radius (the fillet rule of the module
+    docstring) and clear of the keep-outs, kept ``room_m`` outside them where
+    it can as the path was; PlanningError when only the path stage's last
+    resort would fly it. ``chord_max_m`` is the longest chord the curve is
+    cut into: a straight at least that long next to a pose is a chord of its
+    own, so a vertex between it and the curve keeps the fillet rule."""
+
+    def __init__(self, site: LocalScenario, room_m: float = 0.0) -> None:
+        fly_r, self._step = _settings(site)
+        self._radius = plan_radius_m(fly_r, self._step)
+        self.chord_max_m = self._radius * self._step
+        self._site = site
+        self._room_m = room_m if site.zones else 0.0
+
+    def segment_clear(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
+        """The straight from ``a`` to ``b`` is clear of the keep-outs."""
+        return path_airspace(self._site).segment_clear(a, b)
+
+    def __call__(self, a: Pose, b: Pose) -> np.ndarray:
+        # the airspaces are the path stage's, built (and their transits kept)
+        # once per scenario object: nothing is built for a mission not split
+        pieces = None
+        if self._room_m > 0.0:
+            try:
+                roomy = room_airspace(self._site, self._room_m)
+                pieces = roomy.transit(a, b, self._radius, last_resort=False)
+            except PlanningError:
+                pieces = None  # an end within the room itself: around the keep-outs alone
+        if pieces is None:
+            # no last resort (Airspace.roundabout, seconds per answer): a
+            # sortie that cannot reach an end directly ends elsewhere
+            pieces = path_airspace(self._site).transit(a, b, self._radius, last_resort=False)
+        xy, _ = discretize(pieces, self._radius, self._step)
+        if len(xy) < 2:  # the poses coincide: nothing to fly between them
+            return np.array([a.xy, b.xy], dtype=float)
+        xy[0], xy[-1] = a.xy, b.xy  # exactly the given ends, not the curve's rounding
+        return drop_repeated_points(xy, np.zeros(len(xy)))[0]
+
+
 PULL_BACK = (0.5, 1.0, 1.5, 2.0)  # of r: how far a lane or leg end may be pulled back for a join
 
 

@@ -23,16 +23,15 @@ from sarmission.effectiveness import Effectiveness, cell_poc, effectiveness
 from sarmission.errors import PlanningError, ScenarioError
 from sarmission.flown import FlownScore, flown_lower_bound, mission_flown_score
 from sarmission.grid import build_grid, keep_out_union
-from sarmission.mission import Transit, build_missions, fitting_fence, flight_time_s
+from sarmission.mission import build_missions, fitting_fence, flight_time_s
 from sarmission.model import RouteScore, score_route
 from sarmission.parameters import FlightParameters, flight_parameters
-from sarmission.path import build_path
+from sarmission.path import SortieLeg, build_path
 from sarmission.planners import get_planner, planner_names
 from sarmission.scenario import load_scenario, localize
 from sarmission.stages import NO_HOOKS, StageHooks
 from sarmission.tracking_px4 import NPFGSettings
 from sarmission.trackplan import TrackingPlan, choose_tracking, with_zone_room
-from sarmission.transit import TransitGraph
 from sarmission.types import (
     Cell,
     CellRoute,
@@ -184,16 +183,11 @@ def _plan_site(site: LocalScenario, methods: list[str], hooks: StageHooks) -> Pl
             "shrink the zones' margins to open a way in, or cut that part out of the area",
         )
     poc = cell_poc(site, grid)
-    # A sortie's flight from the airport to where its search resumes and back
-    # (a split mission, sarmission.mission) goes around the zones themselves,
-    # whatever the arcs: one graph for every method and every rebuild of the
-    # tracking search, which keeps the transits it has found.
-    transit = TransitGraph([z.keep_out for z in site.zones]).shortest_path
     results = []
     skipped: list[tuple[str, str]] = []
     for name in methods:
         try:
-            results.append(_plan_method(site, grid, name, poc, hooks, transit))
+            results.append(_plan_method(site, grid, name, poc, hooks))
         except PlanningError as exc:
             if len(methods) == 1:
                 raise
@@ -212,10 +206,12 @@ def _plan_site(site: LocalScenario, methods: list[str], hooks: StageHooks) -> Pl
 
 
 def _plan_method(
-    site: LocalScenario, grid: Grid, name: str, poc, hooks: StageHooks, transit: Transit
+    site: LocalScenario, grid: Grid, name: str, poc, hooks: StageHooks
 ) -> MethodResult:
-    """One method from the planner to the written missions' scores; ``transit``
-    flies a split mission's sorties to and from the airport (build_missions)."""
+    """One method from the planner to the written missions' scores. A split
+    mission's sorties fly to and from the airport as the path's transits are
+    flown, on the arcs and with the room beside the zones of the build
+    (build_missions, sarmission.path.SortieLeg)."""
     planner = get_planner(name)
     route: CellRoute | None = None
     score: RouteScore | None = None
@@ -242,7 +238,7 @@ def _plan_method(
             with hooks.stage("path", name):
                 path = build_path(s, grid, route, hooks=hooks, zone_room_m=room_m)
             with hooks.stage("mission", name):
-                return path, build_missions(s, path, transit)
+                return path, build_missions(s, path, leg=SortieLeg(s, room_m))
     else:
 
         def build(
@@ -252,7 +248,7 @@ def _plan_method(
                 with hooks.stage("planner", name):
                     planned = planner.plan_path(with_zone_room(s, room_m), grid)
             with hooks.stage("mission", name):
-                return planned, build_missions(s, planned.path, transit)
+                return planned, build_missions(s, planned.path, leg=SortieLeg(s, room_m))
 
     result = _shared_stage(site, name, build, route, score, plan_time_s, hooks)
     return replace(result, effect=effectiveness(site, grid, result.path, poc))

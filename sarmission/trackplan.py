@@ -52,8 +52,9 @@ predicting every candidate to the end would:
 - a mission's cross-track is measured once, and the full check
   (percentiles, zone intrusion) made of the worst mission of a candidate
   only, the one whose figures the choice reports;
-- a split mission's sorties fly to and from the airport through one transit
-  graph for every candidate (the pipeline's), not one built per rebuild.
+- a split mission's sorties fly to and from the airport through the
+  candidate's own path airspace (sarmission.path.SortieLeg), whose transits
+  the rebuilds on the same arcs share.
 
 No cheaper bound decides a candidate before it is built: the cross-track is
 measured to the nearest point anywhere on the mission's polyline, which only

@@ -327,7 +327,10 @@ def test_stats_count_what_was_built():
 @given(
     rows=st.integers(1, 8),
     per_row=st.integers(2, 12),
-    max_items=st.integers(16, 80),
+    # a sortie turns from the runway heading onto its search and back at the
+    # turn radius (up to half a circle each way, a waypoint per 40 degrees):
+    # 28 items fit one search leg of any of these paths
+    max_items=st.integers(28, 80),
     landing=st.sampled_from([Landing.LAND, Landing.RTL]),
 )
 def test_split_property(rows, per_row, max_items, landing):
@@ -373,3 +376,100 @@ def test_item_count_is_the_built_items(rows, per_row, lo, span, landing):
     pts = make_path(site, rows=rows, per_row=per_row).points
     sub = pts[min(lo, len(pts)) : lo + span]
     assert _item_count(site, sub) == len(_items(site, sub))
+
+
+@pytest.fixture(scope="module")
+def split_uav():
+    """tests/data/uav_two_zones.toml's square route on wide arcs (the ones
+    the tracking search picks for it), cut into sorties of 400 items."""
+    from pathlib import Path
+
+    from sarmission.grid import build_grid
+    from sarmission.path import build_path
+    from sarmission.planners import get_planner
+    from sarmission.scenario import load_scenario, localize
+    from sarmission.trackplan import with_arcs
+
+    scenario = load_scenario(Path(__file__).parent / "data" / "uav_two_zones.toml")
+    scenario = dataclasses.replace(
+        scenario, mission=dataclasses.replace(scenario.mission, max_items=400, split=True)
+    )
+    site = with_arcs(localize(scenario), 1.75, 15.0)
+    grid = build_grid(site)
+    path = build_path(site, grid, get_planner("square").plan(site, grid))
+    missions = build_missions(site, path)
+    assert len(missions) >= 3
+    return site, path, missions
+
+
+def _waypoint_xy(site, mission):
+    """The positioned items the aircraft flies to, in local metres."""
+    import numpy as np
+
+    from sarmission.mission import NAV_POSITIONED_COMMANDS
+
+    return np.array(
+        [
+            site.frame.point(LatLon(i.lat_deg, i.lon_deg))
+            for i in mission.items
+            if i.command in NAV_POSITIONED_COMMANDS
+        ]
+    )
+
+
+def test_split_sorties_turn_at_the_turn_radius(split_uav):
+    # each sortie's flight out and home turns like the path's own transits:
+    # no corner sharper than the flown radius where it meets the runway lane
+    # or the search it resumes (straight transits met them at up to 180 degrees)
+    from sarmission.path import corner_fillet_radii
+
+    site, path, missions = split_uav
+    for m in missions:
+        xy = _waypoint_xy(site, m)
+        fillet = corner_fillet_radii(xy)
+        k = int(fillet.argmin())
+        assert fillet[k] >= 0.999 * path.min_turn_radius_m, (m.name, k, fillet[k])
+        legs = [LineString(xy[i : i + 2]) for i in range(len(xy) - 1)]
+        for z in site.zones:
+            assert max(leg.intersection(z.keep_out).length for leg in legs) < 1e-3, m.name
+
+
+def test_split_sorties_are_tracked_near_their_plan(split_uav):
+    # ArduPlane's L1 guidance as the tracking search first tries it keeps
+    # every sortie within a few times the tolerance of its plan; with straight
+    # transits the later sorties went ~600 m off at the climb fix
+    from sarmission.tracking import L1Settings
+    from sarmission.trackplan import guidance_roll_limit_deg, predict_mission, track_tolerance_m
+
+    site, _, missions = split_uav
+    l1 = L1Settings(8.0, wp_radius_m=30.0, roll_limit_deg=guidance_roll_limit_deg(site))
+    bound = 3.0 * track_tolerance_m(site)
+    for m in missions:
+        _, check, _ = predict_mission(site, m, l1)
+        assert check.crosstrack_max_m <= bound, (m.name, check.crosstrack_max_m)
+
+
+def test_split_with_a_given_transit_flies_its_polylines():
+    # a caller's transit (two points -> a polyline) is flown as given
+    from sarmission.transit import TransitGraph
+
+    site = make_site(max_items=30, split=True)
+    graph = TransitGraph([z.keep_out for z in site.zones])
+    asked = []
+
+    def transit(a, b):
+        asked.append((a, b))
+        return graph.shortest_path(a, b)
+
+    path = make_path(site, rows=6, per_row=10)
+    missions = build_missions(site, path, transit)
+    assert len(missions) >= 3 and asked
+    search_alt = site.scenario.aircraft.search_altitude_m
+    climb = (path.points[1].x_m, path.points[1].y_m)
+    for m in missions[1:]:
+        wps = [i for i in m.items if i.command == M.MAV_CMD_NAV_WAYPOINT]
+        k = next(k for k, i in enumerate(wps) if i.alt_m == search_alt)
+        xy = [site.frame.point(LatLon(i.lat_deg, i.lon_deg)) for i in wps[: k + 1]]
+        want = graph.shortest_path(climb, xy[-1])
+        assert len(xy) == len(want)
+        assert all(math.dist(p, q) < 0.01 for p, q in zip(xy, want, strict=True)), m.name

@@ -104,8 +104,10 @@ def _check_imported(imported, mission):
             strict=True,
         ):
             assert _same_param(g, w), (want, got)
-        assert got.x == round(want.lat_deg * 1e7)
-        assert got.y == round(want.lon_deg * 1e7)
+        # the plan keeps 10 decimals: a coordinate within 5e-11 deg of half a
+        # 1e-7 deg unit is printed on the other side of it and rounds up
+        assert abs(got.x - round(want.lat_deg * 1e7)) <= 1
+        assert abs(got.y - round(want.lon_deg * 1e7)) <= 1
         assert got.z == pytest.approx(want.alt_m, abs=1e-4)
 
 

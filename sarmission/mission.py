@@ -155,11 +155,12 @@ def build_missions(
     (``leg``, default :class:`sarmission.path.SortieLeg` of ``site``): turns
     at the path's radius from the runway heading onto the heading of the
     search leg it resumes, and from the heading it breaks off on back onto
-    the runway heading. ``transit`` (a function of two points giving a
-    zone-free polyline, such as :meth:`sarmission.transit.TransitGraph.
-    shortest_path`) flies them as that polyline instead, corners and all:
-    not flyable at the turn radius, for callers that ask for it. A flight closer to a fence than the fence tolerance, by ArduPilot's
-    or the ellipsoid's distances, raises PlanningError too
+    the runway heading; an end no direct transit reaches is not made a seam.
+    ``transit`` (two points to a zone-free polyline, such as
+    ``TransitGraph.shortest_path`` of :mod:`sarmission.transit`) flies them
+    as that polyline instead, corners and all, for callers that ask for it.
+    A flight closer to a fence than the fence tolerance, by ArduPilot's or
+    the ellipsoid's distances, raises PlanningError too
     (:mod:`sarmission.fence_clearance`).
     """
     fence = fitting_fence(site)

@@ -23,6 +23,7 @@ import heapq
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import shapely
@@ -426,13 +427,25 @@ def _arc_bands(v: _ArcVertices, inner_m: float) -> np.ndarray:
 _SIGN = {"L": 1.0, "R": -1.0, "S": 0.0}  # a piece's kind as the array functions take it
 
 
-def _piece_arrays(flights: Sequence[Sequence[Piece]]) -> tuple[np.ndarray, ...]:
-    """The pieces of ``flights`` as the array functions take them: (flight
-    number, sign (1 L, -1 R, 0 S), start x, y, heading, length, radius), one
-    entry per piece."""
+class PieceArrays(NamedTuple):
+    """Pieces of many flights as the array functions take them, one entry per
+    piece: the flight it belongs to (0 .. n_flights - 1), 1 (L), -1 (R) or 0
+    (S), its start pose, length and radius (no Piece objects needed)."""
+
+    owner: np.ndarray
+    sign: np.ndarray
+    x0: np.ndarray
+    y0: np.ndarray
+    h0: np.ndarray
+    length: np.ndarray
+    radius: np.ndarray
+
+
+def _piece_arrays(flights: Sequence[Sequence[Piece]]) -> PieceArrays:
+    """The pieces of ``flights`` as :class:`PieceArrays`."""
     pieces = [(i, p) for i, f in enumerate(flights) for p in f]
     m = len(pieces)
-    return (
+    return PieceArrays(
         np.fromiter((i for i, _ in pieces), int, m),
         np.fromiter((_SIGN[p.kind] for _, p in pieces), float, m),
         np.fromiter((p.start.x_m for _, p in pieces), float, m),
@@ -538,22 +551,12 @@ class Airspace:
         of every keep-out interior."""
         if self.union is None or not pieces:
             return True
-        return bool(self.clear_of(1, *_piece_arrays([pieces]))[0])
+        return bool(self.clear_of(1, _piece_arrays([pieces]))[0])
 
-    def clear_of(
-        self,
-        n_flights: int,
-        owner: np.ndarray,
-        sign: np.ndarray,
-        x0: np.ndarray,
-        y0: np.ndarray,
-        h0: np.ndarray,
-        length: np.ndarray,
-        radius: np.ndarray,
-    ) -> np.ndarray:
+    def clear_of(self, n_flights: int, pieces: PieceArrays) -> np.ndarray:
         """:meth:`pieces_clear` of many flights at once, their pieces given as
-        arrays as for :meth:`surely_blocked_of`: one bulk call per geometry
-        operation instead of one per flight."""
+        arrays: one bulk call per geometry operation instead of one per flight."""
+        owner, sign, x0, y0, h0, length, radius = pieces
         out = np.ones(n_flights, dtype=bool)
         if self.union is None or len(owner) == 0:
             return out
@@ -606,22 +609,11 @@ class Airspace:
         """
         if self._core is None or not flights:
             return np.zeros(len(flights), dtype=bool)
-        return self.surely_blocked_of(len(flights), *_piece_arrays(flights))
+        return self.surely_blocked_of(len(flights), _piece_arrays(flights))
 
-    def surely_blocked_of(
-        self,
-        n_flights: int,
-        owner: np.ndarray,
-        sign: np.ndarray,
-        x0: np.ndarray,
-        y0: np.ndarray,
-        h0: np.ndarray,
-        length: np.ndarray,
-        radius: np.ndarray,
-    ) -> np.ndarray:
-        """:meth:`surely_blocked` of pieces given as arrays, one entry per
-        piece: the flight it belongs to (0 .. n_flights - 1), 1 (L), -1 (R) or
-        0 (S), its start pose, length and radius (no Piece objects needed)."""
+    def surely_blocked_of(self, n_flights: int, pieces: PieceArrays) -> np.ndarray:
+        """:meth:`surely_blocked` of pieces given as arrays."""
+        owner, sign, x0, y0, h0, length, radius = pieces
         out = np.zeros(n_flights, dtype=bool)
         if self._core is None:
             return out
@@ -994,7 +986,8 @@ class Airspace:
         words = batch.paths()
         number, sign, x, y, h, length = batch.pieces()
         surely = self.surely_blocked_of(
-            len(batch.pair), number, sign, x, y, h, length, np.full(len(number), radius_m)
+            len(batch.pair),
+            PieceArrays(number, sign, x, y, h, length, np.full(len(number), radius_m)),
         )
         # each pair's shortest word not surely blocked is the one a query asks
         # about first: check them all in one batch, and keep what is found;
@@ -1019,13 +1012,15 @@ class Airspace:
             mine = np.isin(number, wanted)
             clear = self.clear_of(
                 len(asked),
-                np.searchsorted(wanted, number[mine]),
-                sign[mine],
-                x[mine],
-                y[mine],
-                h[mine],
-                length[mine],
-                np.full(int(mine.sum()), radius_m),
+                PieceArrays(
+                    np.searchsorted(wanted, number[mine]),
+                    sign[mine],
+                    x[mine],
+                    y[mine],
+                    h[mine],
+                    length[mine],
+                    np.full(int(mine.sum()), radius_m),
+                ),
             )
             pending = []
             for (entry, at, k), ok in zip(asked, clear.tolist(), strict=True):
@@ -1095,7 +1090,7 @@ class Airspace:
                         first + [Piece(turn_start, kind, 0.5 * math.pi * radius_m, radius_m)]
                     )
             # all probes in one batch
-            self._escape_cache[key] = bool(self.clear_of(len(probes), *_piece_arrays(probes)).any())
+            self._escape_cache[key] = bool(self.clear_of(len(probes), _piece_arrays(probes)).any())
         return self._escape_cache[key]
 
     def _layers(

@@ -19,8 +19,11 @@ turns are small beside their lanes) nothing is searched and the parameter
 file sets no guidance. Next the guidance candidates on those same missions
 (no path rebuilt). Only then the search: candidates in order of growing arc
 radius (the shortest flight first), then heading step and guidance setting,
-keeping the first that meets both bounds; when none does, the one with the
-smallest predicted cross-track that clears the zones by the buffer, and when
+keeping the first that meets both bounds (when it needs several sorties,
+the other heading steps of its radius are tried too and the one with the
+fewest sorties kept: a split costs whole transits out and home); when none
+does, the one with the smallest predicted cross-track that clears the zones
+by the buffer, and when
 none clears them, PlanningError naming ``mission.zone_buffer_m`` (the
 pipeline leaves that method out of a comparison). Where the plan itself
 passes a zone too close, the path is rebuilt with room beside the zones
@@ -493,9 +496,15 @@ def choose_tracking(
                     continue
                 yield factor, step, built(factor, step, room)
 
+    # A candidate within both bounds that needs several sorties is kept while
+    # the other heading steps of its radius are tried: one with fewer sorties
+    # (coarser arcs, fewer items) saves whole transits out and home.
+    split_pass = None  # (sorties, plan, site, path, missions)
     for factor, step, candidate in candidates():
         if candidate is None:
             continue
+        if split_pass is not None and factor != split_pass[1].turn_radius_factor:
+            break
         tuned, built_path, items = candidate
         if room > 0.0 and built_path is not path and (factor, step) == own_arcs:
             # the plan rebuilt with room beside the zones on the scenario's own
@@ -529,9 +538,16 @@ def choose_tracking(
                 if best is None or xtrack < best[0]:
                     best = (xtrack, plan, tuned, built_path, items)
                 if xtrack <= tolerance:
-                    return plan, tuned, built_path, items
+                    if len(items) == 1:
+                        return plan, tuned, built_path, items
+                    if split_pass is None or len(items) < split_pass[0]:
+                        split_pass = (len(items), plan, tuned, built_path, items)
+                    break  # within bounds: no other guidance for these arcs
             if k == 0 and xtrack > 2.0 * tolerance:
                 break  # far off with the best guess: a wider radius, not other gains
+    if split_pass is not None:
+        _, plan, tuned, built_path, items = split_pass
+        return plan, tuned, built_path, items
     if best is None:
         given = "" if settings.zone_buffer_m is not None else " (the default)"
         raise PlanningError(

@@ -4,6 +4,7 @@ tests/test_sitl_flight.py and docs/sitl.md)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -310,3 +311,16 @@ def test_a_prediction_stopped_at_a_waypoint_is_the_start_of_the_whole_one(firmwa
     assert np.array_equal(part.xy, whole.xy[: len(part.xy)])
     assert np.array_equal(part.settled, whole.settled[: len(part.xy)])
     assert part.reached == whole.reached[: len(part.reached)]
+
+
+def test_a_split_within_bounds_gives_way_to_a_coarser_step_that_fits_one_sortie():
+    # uav_sitl at 1.5 r_min: 15 degree arcs need 108 items, 20 degree ones 87.
+    # With room for 100, the 15 degree plan is two sorties (a second take-off,
+    # transit and landing); the 20 degree one keeps both bounds in one.
+    site = localize(load_scenario(UAV))
+    settings = dataclasses.replace(site.scenario.mission, max_items=100, split=True)
+    site = dataclasses.replace(site, scenario=dataclasses.replace(site.scenario, mission=settings))
+    r = plan_site(site, ["lanes"]).results[0]
+    assert r.tracking.within_bounds
+    assert len(r.missions) == 1
+    assert (r.tracking.turn_radius_factor, r.tracking.heading_step_deg) == (1.5, 20.0)

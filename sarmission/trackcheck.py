@@ -97,14 +97,14 @@ def crosstrack_m(planned: np.ndarray, track: np.ndarray) -> np.ndarray:
     at = np.searchsorted(sample, np.arange(n), side="right") - 1
     j0, j1 = near[at], near[np.minimum(at + 1, len(sample) - 1)]
     px, py = track[:, 0], track[:, 1]
-    bound = np.minimum(_segment_m(px, py, a[j0], b[j0]), _segment_m(px, py, a[j1], b[j1]))
+    bound = np.minimum(segment_m(px, py, a[j0], b[j0]), segment_m(px, py, a[j1], b[j1]))
     point, seg = tree.query(shapely.box(px - bound, py - bound, px + bound, py + bound))
     out = bound.copy()
     if len(point):
         if (np.diff(point) < 0).any():
             order = np.argsort(point, kind="stable")
             point, seg = point[order], seg[order]
-        d = _segment_m(px[point], py[point], a[seg], b[seg])
+        d = segment_m(px[point], py[point], a[seg], b[seg])
         first = np.flatnonzero(np.r_[True, point[1:] != point[:-1]])
         owner = point[first]
         out[owner] = np.minimum(out[owner], np.minimum.reduceat(d, first))
@@ -114,8 +114,9 @@ def crosstrack_m(planned: np.ndarray, track: np.ndarray) -> np.ndarray:
 _SAMPLE_EVERY = 16
 
 
-def _segment_m(px: np.ndarray, py: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance of points (px, py) from segments a -> b, elementwise: GEOS's
+def segment_m(px: np.ndarray, py: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of points (px, py) from segments a -> b, elementwise (or every
+    point from every segment, with px, py of shape (n, 1)): GEOS's
     Distance::pointToSegment step for step, so the same figures as shapely's."""
     ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
     ex, ey = bx - ax, by - ay

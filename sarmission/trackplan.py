@@ -87,6 +87,7 @@ from sarmission.trackcheck import (
     check_track,
     crosstrack_m,
     planned_xy,
+    segment_m,
     track_crosstrack_m,
 )
 from sarmission.tracking import L1Settings, PredictedTrack, StopCheck, predict_track
@@ -311,21 +312,12 @@ class _CrosstrackWatch:
         lo, hi = max(self.leg - 1, 0), min(leg, len(self.planned) - 2)
         self.leg = leg
         if len(pts):
-            upper = _segments_m(pts, self.planned[lo : hi + 1], self.planned[lo + 1 : hi + 2])
+            a, b = self.planned[lo : hi + 1], self.planned[lo + 1 : hi + 2]
+            upper = segment_m(pts[:, :1], pts[:, 1:], a, b).min(axis=1)
             far = pts[self.cut.could_be(upper)]
             if len(far):
                 self.stopped = self.cut(float(crosstrack_m(self.planned, far).max()))
         return self.stopped
-
-
-def _segments_m(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Each point's distance from the nearest of the segments a -> b."""
-    d = b - a
-    len2 = np.maximum((d * d).sum(axis=1), 1e-12)
-    rel = pts[:, None, :] - a[None, :, :]
-    t = np.clip((rel * d[None]).sum(axis=2) / len2, 0.0, 1.0)
-    off = rel - t[:, :, None] * d[None]
-    return np.sqrt((off * off).sum(axis=2)).min(axis=1)
 
 
 def _predicted(

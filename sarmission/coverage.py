@@ -1,9 +1,18 @@
-"""What the flown path actually sweeps, measured with shapely.
+"""What the flown path actually sweeps, measured exactly with shapely.
 
 The sensor sweeps a disc of radius r_s around the aircraft while it flies the
 SEARCH part of the path, so the swept area is the r_s buffer of that polyline.
 Only what lies in the search area outside every keep-out counts (the
 *searchable* region; its area is the denominator of ``coverage_rate``).
+
+The pipeline does not score plans with this module: a written mission's
+coverage, missed and re-searched figures all come from the pass raster of
+:mod:`sarmission.flown` (one measure, so covered + missed is the searchable
+area exactly, and its cost grows with the path's length), which the tests
+hold to these exact areas. What is left here is the exact reference and
+:func:`swept_region`, one buffer of the search legs that the maps draw. The
+re-search below unites pairwise overlaps of pieces, quadratic in the path's
+length in the worst case: for tests and small cases, not for every method run.
 
 Re-search (``research_area_m2``): the SEARCH polyline is cut into consecutive
 pieces of arc length close to 2 r_s (one cell side). A point is re-searched
@@ -97,6 +106,27 @@ def mission_coverage(site: LocalScenario, missions: Sequence[Mission]) -> PathCo
     return _coverage(site, [line for m in missions for line in mission_search_lines(site, m)])
 
 
+def swept_region(
+    site: LocalScenario, lines: Sequence[LineString | Point], region: BaseGeometry | None = None
+) -> BaseGeometry:
+    """The searchable water within r_s of any of ``lines`` (local metres): the
+    union of each leg's r_s buffer, clipped to ``region`` (default: the site's
+    searchable region). Empty when there are no legs."""
+    if region is None:
+        region = searchable_region(site)
+    if not lines:
+        return Polygon()
+    r_s = site.scenario.aircraft.sensor_radius_m
+    # one buffer per leg (GEOS resolves a leg's own overlaps), then the union
+    # of those few polygons, not of a disc per 2 r_s piece as in _research
+    return unary_union([line.buffer(r_s) for line in lines]).intersection(region)
+
+
+def mission_swept(site: LocalScenario, missions: Sequence[Mission]) -> BaseGeometry:
+    """:func:`swept_region` of every sortie's search legs as written (for the maps)."""
+    return swept_region(site, [line for m in missions for line in mission_search_lines(site, m)])
+
+
 def _coverage(site: LocalScenario, lines: list[LineString | Point]) -> PathCoverage:
     r_s = site.scenario.aircraft.sensor_radius_m
     region = searchable_region(site)
@@ -104,7 +134,7 @@ def _coverage(site: LocalScenario, lines: list[LineString | Point]) -> PathCover
     if not lines:
         empty = Polygon()
         return PathCoverage(0.0, total, 0.0, 0.0, total, empty, empty)
-    swept = unary_union([line.buffer(r_s) for line in lines]).intersection(region)
+    swept = swept_region(site, lines, region)
     covered = float(swept.area)
     research = _research(lines, r_s).intersection(region)
     return PathCoverage(

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from sarmission.coverage import PathCoverage, mission_coverage
+from sarmission.coverage import mission_swept
 from sarmission.effectiveness import Effectiveness, cell_poc, effectiveness
 from sarmission.errors import PlanningError, ScenarioError
 from sarmission.flown import FlownScore, flown_lower_bound, mission_flown_score
@@ -57,10 +57,9 @@ class MethodResult:
     route: CellRoute | None  # cell-route planners only
     score: RouteScore | None  # the paper's grid-model figures; None for path planners
     path: FlightPath
-    coverage: PathCoverage  # measured on the missions as written, not the cell route
     missions: tuple[Mission, ...]
     path_time_s: float  # the flown path, timed as the endurance check times it
-    flown: FlownScore  # J measured on the missions as written (sarmission.flown)
+    flown: FlownScore  # J and coverage measured on the missions as written (sarmission.flown)
     parameters: FlightParameters | None = None  # what the autopilot needs for these missions
     plan_time_s: float = 0.0  # the planner's own time, seconds
     path_plan: PathPlan | None = None  # path planners only
@@ -70,6 +69,14 @@ class MethodResult:
     def kind(self) -> str:
         """``"cells"`` (cell-route planner) or ``"path"`` (path planner)."""
         return "cells" if self.route is not None else "path"
+
+    @property
+    def coverage(self) -> FlownScore:
+        """The written missions' coverage: ``covered_area_m2``, ``missed_area_m2``,
+        ``research_area_m2`` and ``coverage_rate`` (of the searchable water)
+        from the same pass raster as flown J, so covered + missed is the
+        searchable area. Its ``research_rate`` and ``missed_rate`` are of S_A."""
+        return self.flown
 
     @property
     def grid_J(self) -> float | None:
@@ -274,14 +281,15 @@ def _shared_stage(
     missions = tuple(built)
     path_time_s = flight_time_s(flown_site, path)
     with hooks.stage("coverage", name):
-        coverage = mission_coverage(site, missions)
+        # one measure for every coverage figure of the row (sarmission.flown's
+        # pass raster): linear in the path, where coverage.py's exact
+        # re-search unites pairwise piece overlaps
         flown = mission_flown_score(site, missions)
     return MethodResult(
         method=name,
         route=route,
         score=score,
         path=path,
-        coverage=coverage,
         missions=missions,
         path_time_s=path_time_s,
         flown=flown,
@@ -326,9 +334,10 @@ def comparison_rows(plan: PlanResult) -> list[dict]:
                 "turns": None if s is None else s.n_turns,
                 "path_length_m": r.path.length_m(),
                 "path_flight_time_s": r.path_time_s,
-                "path_coverage_rate": r.coverage.coverage_rate,
-                "path_missed_area_m2": r.coverage.missed_area_m2,
-                "path_research_area_m2": r.coverage.research_area_m2,
+                # the flown raster's, as flown_missed_rate and flown_research_rate
+                "path_coverage_rate": r.flown.coverage_rate,
+                "path_missed_area_m2": r.flown.missed_area_m2,
+                "path_research_area_m2": r.flown.research_area_m2,
                 "missions": len(r.missions),
                 "mission_items": r.mission_items,
                 "flown_J": r.flown.J,
@@ -445,7 +454,7 @@ def _metrics_legend(r: MethodResult) -> dict[str, str]:
             "re-search (grid)": f"{100 * s.research_rate:.2f} %",
         }
     legend |= {
-        "coverage (flown)": f"{100 * r.coverage.coverage_rate:.2f} %",
+        "coverage (flown)": f"{100 * r.flown.coverage_rate:.2f} %",
         "missed (flown)": f"{100 * r.flown.missed_rate:.2f} %",
         "re-search (flown)": f"{100 * r.flown.research_rate:.2f} %",
         "mission items": str(r.mission_items),
@@ -472,10 +481,12 @@ def write_plan_result(out_dir: Path, plan: PlanResult, hooks: StageHooks = NO_HO
     several = len(plan.results) > 1
     # Before any file: a figure JSON cannot hold fails here, not after the maps.
     text = json.dumps(comparison_rows(plan), indent=2, allow_nan=False) + "\n"
+    swept = {}  # each method's swept water, drawn on its map and on the comparison
     with output_set(out_dir) as target:
         out = target.dir
         for r in plan.results:
             with hooks.stage("writers", r.method):
+                swept[r.method] = mission_swept(plan.site, r.missions)
                 written += write_outputs(
                     out / r.method if several else out,
                     stem,
@@ -485,14 +496,14 @@ def write_plan_result(out_dir: Path, plan: PlanResult, hooks: StageHooks = NO_HO
                     r.path,
                     r.missions,
                     _metrics_legend(r),
-                    swept=r.coverage.swept,
+                    swept=swept[r.method],
                     parameters=r.parameters,
                     pod=None if r.effect is None else r.effect.pod,
                 )
         if several:
             with hooks.stage("writers", "comparison"):
                 panels = [
-                    MapPanel(r.method, r.grid_J, r.path, r.coverage.swept, flown_j=r.flown.J)
+                    MapPanel(r.method, r.grid_J, r.path, swept[r.method], flown_j=r.flown.J)
                     for r in plan.results
                 ]
                 png = comparison_png(out / "comparison.png", plan.site, panels, grid=plan.grid)

@@ -68,6 +68,9 @@ def test_json_comparison_has_the_keys_other_tools_read(capsys):
             assert key in row
         assert row["length_m"] > 0 and row["flight_time_s"] > 0 and row["J"] > 0
         assert 0 < row["flown_J_bound"] <= row["flown_J"]
+        # no zone in the area: cover % and missed % are of the same water, one measure
+        assert 0.9 < row["path_coverage_rate"] < 1.0
+        assert row["path_coverage_rate"] + row["flown_missed_rate"] == pytest.approx(1.0, abs=1e-12)
         # search effectiveness: uniform POC, lanes 2 r_s apart, so POS ~ 1 - 1/e
         assert 0.55 < row["pos"] < 0.7 and 0.55 < row["pod_mean"] < 0.7
         assert 0 < row["time_to_pos50_s"] < row["time_to_pos90_s"] < row["path_flight_time_s"]

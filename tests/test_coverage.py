@@ -113,4 +113,9 @@ def test_coverage_of_the_written_mission_matches_the_path_it_was_built_from(tmp_
     assert from_file.covered_area_m2 > 0
     # the file holds the same search legs: the same swept area to a square metre per km^2
     assert from_file.covered_area_m2 == pytest.approx(on_path.covered_area_m2, rel=1e-6)
-    assert r.coverage.covered_area_m2 == pytest.approx(from_file.covered_area_m2, rel=1e-9)
+    in_memory = mission_coverage(plan.site, r.missions)
+    assert in_memory.covered_area_m2 == pytest.approx(from_file.covered_area_m2, rel=1e-9)
+    # the row's figure is the flown raster's (one measure with missed %), the
+    # exact one to 0.1 % of S_A
+    tol = 1e-3 * plan.site.area.area
+    assert r.coverage.covered_area_m2 == pytest.approx(from_file.covered_area_m2, abs=tol)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Point
 
+from sarmission.coverage import mission_swept, searchable_region
 from sarmission.path import corner_fillet_radii, search_polyline
 from sarmission.pipeline import comparison_rows, plan_scenario
 from sarmission.planners import planner_names
@@ -95,6 +96,25 @@ def test_every_row_carries_pod_and_pos(plan):
     for row in comparison_rows(plan):
         assert 0.0 < row["pos"] <= 1.0 and 0.0 < row["pod_mean"] <= 1.0, row["method"]
         assert 0.0 < row["time_to_pos50_s"] <= row["time_to_pos90_s"] <= row["path_flight_time_s"]
+
+
+def test_the_rows_coverage_is_the_flown_raster_and_agrees_with_the_exact_swept_area(plan):
+    """Every coverage figure of a row is the one pass raster's (sarmission.flown):
+    what it does not cover it counts missed, so flown cover % is 100 - missed %
+    of the searchable water (and of S_A too where no zone lies in the area);
+    its covered area agrees with the exact shapely buffer of the written search
+    legs to 0.1 % of S_A."""
+    searchable = searchable_region(plan.site).area
+    area = plan.site.area.area
+    for row, r in zip(comparison_rows(plan), plan.results, strict=True):
+        missed_of_searchable = row["flown_missed_rate"] * area / searchable
+        assert row["path_coverage_rate"] == pytest.approx(1.0 - missed_of_searchable, abs=1e-12)
+        if searchable == pytest.approx(area, rel=1e-12):
+            assert row["path_coverage_rate"] + row["flown_missed_rate"] == pytest.approx(1.0)
+        assert row["path_missed_area_m2"] == r.flown.missed_area_m2
+        assert row["path_research_area_m2"] == pytest.approx(row["flown_research_rate"] * area)
+        exact = mission_swept(plan.site, r.missions).area
+        assert r.flown.covered_area_m2 == pytest.approx(exact, abs=1e-3 * area), r.method
 
 
 def test_our_optimiser_flies_no_worse_than_the_routes_it_starts_from(plan):

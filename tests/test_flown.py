@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from shapely.affinity import rotate
 from shapely.geometry import LineString, box
 
-from sarmission.coverage import searchable_region
+from sarmission.coverage import searchable_region, swept_region
 from sarmission.flown import (
     flown_lower_bound,
     flown_score,
@@ -128,6 +128,28 @@ def test_swept_area_of_a_random_polyline_matches_shapely_within_a_thousandth(see
     f = score_lines(site, [xy], length_m=1.0)
     exact = LineString(xy).buffer(r_s, quad_segs=128).intersection(area).area
     assert f.covered_area_m2 == pytest.approx(exact, abs=1e-3 * f.area_m2)
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    sorties=st.lists(st.integers(2, 10), min_size=1, max_size=3),
+    r_s=st.floats(300.0, 3000.0),
+)
+def test_covered_area_of_sorties_around_a_keep_out_matches_the_exact_coverage(seed, sorties, r_s):
+    # the pipeline's only coverage measure against coverage.py's exact one: the
+    # same search legs (one per sortie), the same keep-out cut from the water
+    rng = np.random.default_rng(seed)
+    area = km_box(0, 0, 30, 20)
+    zone = shapely.Point(12 * KM, 9 * KM).buffer(5 * KM)
+    site = make_site(area, (-5 * KM, -5 * KM), keep_outs=(zone,), r_s_m=r_s)
+    lines = [rng.uniform([-2 * KM, -2 * KM], [32 * KM, 22 * KM], size=(n, 2)) for n in sorties]
+    f = score_lines(site, lines, length_m=1.0)
+    exact = swept_region(site, [LineString(xy) for xy in lines])
+    assert f.covered_area_m2 == pytest.approx(exact.area, abs=1e-3 * f.area_m2)
+    # one measure: what is not covered is missed, to rounding
+    assert f.covered_area_m2 + f.missed_area_m2 == pytest.approx(f.searchable_area_m2, rel=1e-12)
+    assert f.coverage_rate == pytest.approx(1.0 - f.missed_area_m2 / f.searchable_area_m2)
 
 
 @settings(max_examples=10, deadline=None)

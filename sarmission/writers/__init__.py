@@ -73,10 +73,13 @@ def prepare_out_dir(out_dir: str | os.PathLike) -> Path:
 
 
 def swept_coverage(site: LocalScenario, path: FlightPath):
-    """The area the sensor sweeps along ``path``'s search part (coverage.path_coverage)."""
-    from sarmission.coverage import path_coverage  # shapely-heavy; only when drawing
+    """The area the sensor sweeps along ``path``'s search part, for the map
+    (:func:`sarmission.coverage.swept_region`: one buffer, no re-search)."""
+    from sarmission.coverage import swept_region
+    from sarmission.path import search_polyline
 
-    return path_coverage(site, path).swept
+    line = search_polyline(path)
+    return swept_region(site, [] if line is None else [line])
 
 
 def write_outputs(

@@ -20,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
 import shapely
 from pymavlink.dialects.v20 import common as mavlink
 from shapely.geometry import LineString, Point, Polygon
@@ -27,8 +28,9 @@ from shapely.geometry.base import BaseGeometry
 from shapely.ops import substring, unary_union
 from shapely.strtree import STRtree
 
+from sarmission.mission import has_position
 from sarmission.path import search_polyline
-from sarmission.types import FlightPath, LocalScenario, Mission
+from sarmission.types import FlightPath, LocalScenario, Mission, Phase
 
 RESEARCH_GAP_PIECES = 2
 
@@ -60,36 +62,48 @@ def path_coverage(site: LocalScenario, path: FlightPath) -> PathCoverage:
     return _coverage(site, [] if line is None else [line])
 
 
-def mission_search_lines(site: LocalScenario, mission: Mission) -> list[LineString]:
-    """The legs ``mission`` flies at search speed, in local metres.
+def mission_runs(
+    site: LocalScenario, mission: Mission, commands: Sequence[int] | None = None
+) -> list[tuple[Phase, np.ndarray]]:
+    """The legs ``mission`` flies, as written, in runs of one phase (local
+    metres): through its positioned items (take-off, waypoints, landing), or
+    only those whose command is in ``commands``.
 
     The builder (:mod:`sarmission.mission`) changes speed in a fixed order:
     transit after take-off, search where the search begins, transit where it
     ends. A leg is flown at the speed in effect when it starts, so a search run
-    begins at the waypoint reached before the search-speed change.
+    begins at the point reached before the search-speed change; consecutive
+    runs share that point. Transit before the first search is TRANSIT_OUT,
+    after it TRANSIT_HOME; runs of fewer than two points are left out.
     """
-    lines: list[LineString] = []
-    run: list[tuple[float, float]] = []
+    runs: list[tuple[Phase, list[tuple[float, float]]]] = []
+    phase = Phase.TRANSIT_OUT
     last: tuple[float, float] | None = None
-    searching = False
     changes = 0
     for item in mission.items:
         if item.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
             changes += 1
-            now = changes % 2 == 0  # 1st: transit, 2nd: search, 3rd: transit, ...
-            if now and not searching:
-                run = [last] if last is not None else []
-            elif searching and not now and len(run) >= 2:
-                lines.append(LineString(run))
-            searching = now
-        elif item.command == mavlink.MAV_CMD_NAV_WAYPOINT:
+            if changes % 2 == 0:  # 1st: transit, 2nd: search, 3rd: transit, ...
+                now = Phase.SEARCH
+            else:
+                now = Phase.TRANSIT_OUT if changes == 1 else Phase.TRANSIT_HOME
+            if now is not phase:
+                runs.append((now, [last] if last is not None else []))
+            phase = now
+        elif (item.command in commands) if commands is not None else has_position(item):
             x, y = site.frame.to_local(item.lat_deg, item.lon_deg)
             last = (float(x), float(y))
-            if searching:
-                run.append(last)
-    if searching and len(run) >= 2:
-        lines.append(LineString(run))
-    return lines
+            if not runs:
+                runs.append((phase, []))
+            runs[-1][1].append(last)
+    return [(ph, np.asarray(xy, dtype=float)) for ph, xy in runs if len(xy) >= 2]
+
+
+def mission_search_lines(site: LocalScenario, mission: Mission) -> list[LineString]:
+    """The legs ``mission`` flies at search speed, in local metres: the SEARCH
+    runs of :func:`mission_runs` through its waypoints."""
+    runs = mission_runs(site, mission, (mavlink.MAV_CMD_NAV_WAYPOINT,))
+    return [LineString(xy) for phase, xy in runs if phase is Phase.SEARCH]
 
 
 def mission_coverage(site: LocalScenario, missions: Sequence[Mission]) -> PathCoverage:

@@ -492,7 +492,14 @@ def write_plan_result(out_dir: Path, plan: PlanResult, hooks: StageHooks = NO_HO
         if several:
             with hooks.stage("writers", "comparison"):
                 panels = [
-                    MapPanel(r.method, r.grid_J, r.path, r.coverage.swept, flown_j=r.flown.J)
+                    MapPanel(
+                        r.method,
+                        r.grid_J,
+                        r.path,
+                        r.coverage.swept,
+                        flown_j=r.flown.J,
+                        missions=r.missions,
+                    )
                     for r in plan.results
                 ]
                 png = comparison_png(out / "comparison.png", plan.site, panels, grid=plan.grid)

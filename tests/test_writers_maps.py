@@ -14,17 +14,20 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 from matplotlib import image as mpimg
-from shapely.geometry import Point, box, shape
+from pymavlink.dialects.v20 import common as mavlink
+from shapely.geometry import LineString, Point, box, shape
 
 sys.path.insert(0, os.path.dirname(__file__))
 from test_mission import make_path, make_site  # noqa: E402
 
 from sarmission.errors import ScenarioError  # noqa: E402
 from sarmission.mission import build_missions, has_position  # noqa: E402
+from sarmission.trackcheck import planned_xy  # noqa: E402
 from sarmission.types import CellRoute, Grid, Phase  # noqa: E402
 from sarmission.writers import geojson_dict, swept_coverage, write_outputs  # noqa: E402
+from sarmission.writers.geojson import flown_runs  # noqa: E402
 from sarmission.writers.kml import KML_NS, write_kml  # noqa: E402
-from sarmission.writers.png import MapPanel, comparison_png, write_png  # noqa: E402
+from sarmission.writers.png import MapPanel, comparison_png, map_png, write_png  # noqa: E402
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -186,6 +189,43 @@ def test_write_outputs_split(tmp_path):
         assert {f"s_{k}.plan", f"s_{k}.waypoints"} <= names
     assert "s.plan" not in names and {"s.geojson", "s.kml", "s.png"} <= names
     assert {"s.parm", "s.params"} <= names  # one parameter set for every sortie
+
+
+def test_maps_of_a_split_mission_draw_every_sortie_out_and_home(tmp_path):
+    # the sorties' legs out and home are the mission stage's, not the path's:
+    # the maps draw what the written files fly, read back by pymavlink
+    from pymavlink import mavwp
+
+    site = make_site(max_items=30, split=True)
+    path = make_path(site, rows=6, per_row=10)
+    missions = build_missions(site, path)
+    assert len(missions) >= 2
+    write_outputs(tmp_path, "s", site, None, None, path, missions, {})
+    doc = json.loads((tmp_path / "s.geojson").read_text())
+    legs = [f for f in doc["features"] if f["properties"]["kind"] == "mission_path"]
+    assert sorted({f["properties"]["mission"] for f in legs}) == list(range(1, len(missions) + 1))
+    positioned = {mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_CMD_NAV_WAYPOINT}
+    positioned |= {mavlink.MAV_CMD_NAV_LAND, mavlink.MAV_CMD_DO_LAND_START}
+    for k in range(1, len(missions) + 1):
+        runs = [f for f in legs if f["properties"]["mission"] == k]
+        assert [f["properties"]["phase"] for f in runs] == [p.value for p in Phase]
+        drawn = [runs[0]["geometry"]["coordinates"][0]]
+        for f in runs:
+            assert f["geometry"]["coordinates"][0] == drawn[-1]  # runs share their seams
+            drawn += f["geometry"]["coordinates"][1:]
+        loader = mavwp.MAVWPLoader()
+        loader.load(str(tmp_path / f"s_{k}.waypoints"))
+        rows = [loader.wp(i) for i in range(1, loader.count())]
+        written = [[w.y, w.x] for w in rows if w.command in positioned]
+        assert np.allclose(drawn, written, atol=1e-7)
+        length = sum(f["properties"]["length_m"] for f in runs)
+        assert length == pytest.approx(LineString(planned_xy(site, missions[k - 1])).length)
+    kml = ET.parse(tmp_path / "s.kml").getroot()
+    lines = kml.findall(".//k:Folder[k:name='Flown path']//k:LineString", {"k": KML_NS})
+    assert len(lines) == len(legs)
+    # the PNG draws the sorties, not the path
+    assert map_png(site, None, path) != map_png(site, None, path, missions=missions)
+    assert len(flown_runs(site, path, missions)) == len(legs)
 
 
 def test_write_outputs_bad_out_dir(tmp_path, plan):

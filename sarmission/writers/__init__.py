@@ -133,7 +133,11 @@ def _write_set(
 
         if swept is None:
             swept = swept_coverage(site, path)
-        written.append(write_png(out / f"{stem}.png", site, grid, path, swept, metrics, pod=pod))
+        written.append(
+            write_png(
+                out / f"{stem}.png", site, grid, path, swept, metrics, pod=pod, missions=missions
+            )
+        )
     except PermissionError as exc:
         raise ScenarioError(
             "--out", f"cannot write in {out}: {exc.strerror}", "give a writable directory"

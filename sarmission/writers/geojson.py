@@ -13,8 +13,12 @@ Every feature has a ``kind`` property so a map can style it:
 - ``cell`` every grid cell that touches the area (``ix``, ``iy``,
   ``searchable``, ``area_m2``);
 - ``route`` the planner's cell centres in order (``method``, ``cells``);
-- ``path`` the flown path, one LineString per phase run (``phase``,
+- ``path`` the planned flight path, one LineString per phase run (``phase``,
   ``length_m``);
+- ``mission_path`` what the written missions fly, waypoint to waypoint, one
+  LineString per phase run of each (``mission`` 1.., ``phase``,
+  ``length_m``): a split mission's sorties each with their own legs out and
+  home, which the planned path does not have;
 - ``home`` and ``waypoint`` the mission items with a position (``mission``
   1.., ``seq`` as uploaded with home at 0, ``command``, ``command_name``,
   ``frame``, ``alt_m``, ``alt_amsl_m``).
@@ -32,6 +36,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.polygon import orient
 
+from sarmission.coverage import mission_runs
 from sarmission.mission import has_position
 from sarmission.types import CellRoute, FlightPath, Grid, LocalScenario, Mission
 from sarmission.writers.antimeridian import cut_geometry
@@ -56,6 +61,17 @@ def phase_runs(path: FlightPath) -> list[tuple[str, np.ndarray]]:
         runs[-1][1].append((p.x_m, p.y_m))
         prev = (p.x_m, p.y_m)
     return [(phase, np.asarray(xy, dtype=float)) for phase, xy in runs if len(xy) >= 2]
+
+
+def flown_runs(
+    site: LocalScenario, path: FlightPath | None, missions: Sequence[Mission] = ()
+) -> list[tuple[str, np.ndarray]]:
+    """What a map draws as flown, as (phase value, xy) runs: the written
+    missions' legs (:func:`sarmission.coverage.mission_runs`; a split
+    mission's sorties each fly out and home), else the planned path's."""
+    if missions:
+        return [(ph.value, xy) for m in missions for ph, xy in mission_runs(site, m)]
+    return phase_runs(path) if path is not None else []
 
 
 def geojson_dict(
@@ -140,6 +156,17 @@ def geojson_dict(
                     kind="path",
                     phase=phase,
                     length_m=length,
+                )
+            )
+    for k, m in enumerate(missions, start=1):
+        for phase, xy in mission_runs(site, m):
+            features.append(
+                feature(
+                    {"type": "LineString", "coordinates": lonlat(xy)},
+                    kind="mission_path",
+                    mission=k,
+                    phase=phase.value,
+                    length_m=float(LineString(xy).length),
                 )
             )
     for k, m in enumerate(missions, start=1):

@@ -1,8 +1,10 @@
 """KML 2.2 of a plan, for Google Earth.
 
 Folders: the search area and zones (keep-outs as an unfilled outline; KML
-has no dashed lines), the flown path one LineString per phase at its flight altitude, and the
-waypoints of each mission. Coordinates are ``lon,lat[,alt]``.
+has no dashed lines), the flown path one LineString per phase run at its
+flight altitude (the written missions' legs, every sortie's, when missions are
+given; else the planned path), and the waypoints of each mission.
+Coordinates are ``lon,lat[,alt]``.
 
 Altitudes use ``altitudeMode`` absolute (above mean sea level) at home's
 altitude plus the mission altitude: the mission flies MAV_FRAME_GLOBAL_RELATIVE_ALT,
@@ -25,7 +27,7 @@ from sarmission.mission import HOME_ALT_M, has_position
 from sarmission.text import clean_text
 from sarmission.types import FlightPath, LocalScenario, Mission, Phase
 from sarmission.writers.atomic import write_with
-from sarmission.writers.geojson import command_name, phase_runs
+from sarmission.writers.geojson import command_name, flown_runs
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 
@@ -100,10 +102,11 @@ def kml_tree(
         polygon_placemark(areas, f"{z.name} (keep-out)", "keep_out", z.keep_out)
 
     home_alt = missions[0].home_alt_m if missions else HOME_ALT_M
-    if path is not None:
+    runs = flown_runs(site, path, missions)
+    if runs:
         folder = _sub(doc, "Folder")
         _sub(folder, "name", "Flown path")
-        for phase, xy in phase_runs(path):
+        for phase, xy in runs:
             alt = (
                 aircraft.search_altitude_m
                 if phase == Phase.SEARCH.value

@@ -1,8 +1,10 @@
 """PNG maps with matplotlib's Agg canvas (no display, no pyplot global state).
 
 :func:`write_png` draws one plan: area, zones (keep-outs dashed), grid cells
-(searchable ones shaded), the swept coverage, the flown path coloured by
-phase, the airport, and the metrics given as ``label -> text`` in the legend.
+(searchable ones shaded), the swept coverage, what is flown coloured by phase
+(the written missions' legs, every sortie's, when they are given; else the
+planned path), the airport, and the metrics given as ``label -> text`` in the
+legend.
 :func:`comparison_png` draws several methods side by side, each titled with
 its J.
 
@@ -27,9 +29,9 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from sarmission.text import clean_text
-from sarmission.types import FlightPath, Grid, LocalScenario, Phase
+from sarmission.types import FlightPath, Grid, LocalScenario, Mission, Phase
 from sarmission.writers.atomic import write_bytes_atomic
-from sarmission.writers.geojson import phase_runs
+from sarmission.writers.geojson import flown_runs
 
 PHASE_COLOURS = {
     Phase.TRANSIT_OUT.value: "tab:blue",
@@ -47,6 +49,7 @@ class MapPanel:
     path: FlightPath | None = None
     swept: object | None = None  # shapely geometry, local metres
     flown_j: float | None = None  # J measured on the flown mission (sarmission.flown)
+    missions: Sequence[Mission] = ()  # the written missions, drawn instead of the path
 
 
 def _km(xy) -> tuple[np.ndarray, np.ndarray]:
@@ -76,7 +79,13 @@ def _outline(ax, geom, **kw) -> None:
 
 
 def _draw(
-    ax, site: LocalScenario, grid: Grid | None, path: FlightPath | None, swept, pod=None
+    ax,
+    site: LocalScenario,
+    grid: Grid | None,
+    path: FlightPath | None,
+    swept,
+    pod=None,
+    missions: Sequence[Mission] = (),
 ) -> None:
     if grid is not None:
         s = grid.cell_size_m / 1000.0
@@ -93,10 +102,9 @@ def _draw(
     for z in site.zones:
         _fill(ax, z.shape, color="tab:red", alpha=0.35, lw=0, zorder=3)
         _outline(ax, z.keep_out, color="tab:red", lw=1.0, ls="--", zorder=3)
-    if path is not None:
-        for phase, xy in phase_runs(path):
-            x, y = _km(xy)
-            ax.plot(x, y, color=PHASE_COLOURS[phase], lw=1.2, zorder=4)
+    for phase, xy in flown_runs(site, path, missions):
+        x, y = _km(xy)
+        ax.plot(x, y, color=PHASE_COLOURS[phase], lw=1.2, zorder=4)
     ax.plot(
         site.airport_xy[0] / 1000.0,
         site.airport_xy[1] / 1000.0,
@@ -162,11 +170,13 @@ def map_png(
     title: str = "",
     dpi: int = 120,
     pod=None,
+    missions: Sequence[Mission] = (),
 ) -> bytes:
-    """The map as PNG bytes; ``pod`` ([nx, ny], 0..1) shades the cells by POD."""
+    """The map as PNG bytes; ``pod`` ([nx, ny], 0..1) shades the cells by POD;
+    ``missions`` (the written ones) are drawn instead of ``path``."""
     fig = Figure(figsize=(11, 7))
     ax = fig.add_subplot(1, 1, 1)
-    _draw(ax, site, grid, path, swept, pod)
+    _draw(ax, site, grid, path, swept, pod, missions)
     ax.set_title(map_title(title or site.scenario.name))
     ax.legend(
         handles=_legend_handles(metrics or {}, pod is not None),
@@ -188,9 +198,11 @@ def write_png(
     title: str = "",
     dpi: int = 120,
     pod=None,
+    missions: Sequence[Mission] = (),
 ) -> Path:
     """Render first, then write atomically: a failed render leaves no file."""
-    return write_bytes_atomic(out, map_png(site, grid, path, swept, metrics, title, dpi, pod))
+    png = map_png(site, grid, path, swept, metrics, title, dpi, pod, missions)
+    return write_bytes_atomic(out, png)
 
 
 def comparison_png(
@@ -218,7 +230,7 @@ def comparison_png(
             nrows, ncols, k + 1, sharex=axes[0] if axes else None, sharey=axes[0] if axes else None
         )
         axes.append(ax)
-        _draw(ax, site, grid, panel.path, panel.swept)
+        _draw(ax, site, grid, panel.path, panel.swept, missions=panel.missions)
         grid_j = "" if panel.j is None else f" (grid J {panel.j:.4g})"
         if panel.flown_j is not None:
             title = f"{panel.label}  flown J = {panel.flown_j:.4g}{grid_j}"

@@ -5,7 +5,9 @@
 
 Prints one row per method (planned and flown km, cross-track p50 / p95 / max,
 length inside the zones, landing distance) beside the tracking model's
-prediction, and writes each track as CSV under --out. Needs SITL
+prediction, and writes each track as CSV under --out. A split mission's
+sorties are flown one after another, each from the ground (a row and a
+track_K.csv each; the prediction is the worst sortie's). Needs SITL
 (tests/sitl.py); one flight at a time.
 """
 
@@ -41,37 +43,40 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for r in plan.results:
         folder = out / r.method if several else out
-        mission = r.missions[0]
         heading = _runway_heading_deg(site)
-        with tempfile.TemporaryDirectory() as tmp:
-            track = fly_mission(
-                Path(tmp),
-                folder / "mission.plan",
-                folder / "mission.parm",
-                (home_ll.lat_deg, home_ll.lon_deg, 0.0, heading),
-                speedup=args.speedup,
-                extra_params=extra,
+        split = len(r.missions) > 1
+        for k, mission in enumerate(r.missions, start=1):
+            # a split mission: each sortie from the ground, as after a landing
+            stem = f"mission_{k}" if split else "mission"
+            with tempfile.TemporaryDirectory() as tmp:
+                track = fly_mission(
+                    Path(tmp),
+                    folder / f"{stem}.plan",
+                    folder / "mission.parm",
+                    (home_ll.lat_deg, home_ll.lon_deg, 0.0, heading),
+                    speedup=args.speedup,
+                    extra_params=extra,
+                )
+            xy = track_xy(site, track.lat_deg, track.lon_deg)
+            np.savetxt(
+                folder / f"track{f'_{k}' if split else ''}.csv",
+                np.column_stack([track.time_s, xy, track.rel_alt_m]),
+                delimiter=",",
+                header="t_s,x_m,y_m,rel_alt_m",
+                comments="",
             )
-        xy = track_xy(site, track.lat_deg, track.lon_deg)
-        np.savetxt(
-            folder / "track.csv",
-            np.column_stack([track.time_s, xy, track.rel_alt_m]),
-            delimiter=",",
-            header="t_s,x_m,y_m,rel_alt_m",
-            comments="",
-        )
-        check = check_track(site, planned_xy(site, mission), xy)
-        row = {
-            "method": r.method,
-            **check.row(),
-            "landed": track.landed,
-            "sim_s": track.sim_s,
-            "wall_s": track.wall_s,
-            "speedup_achieved": track.sim_s / track.wall_s if track.wall_s else 0.0,
-            "predicted_xtrack_m": getattr(r, "predicted_xtrack_m", None),
-        }
-        rows.append(row)
-        print(json.dumps(row), flush=True)
+            check = check_track(site, planned_xy(site, mission), xy)
+            row = {
+                "method": r.method if not split else f"{r.method} sortie {k}/{len(r.missions)}",
+                **check.row(),
+                "landed": track.landed,
+                "sim_s": track.sim_s,
+                "wall_s": track.wall_s,
+                "speedup_achieved": track.sim_s / track.wall_s if track.wall_s else 0.0,
+                "predicted_xtrack_m": getattr(r, "predicted_xtrack_m", None),
+            }
+            rows.append(row)
+            print(json.dumps(row), flush=True)
     print(
         "| method | planned km | flown km | cross-track p50 / p95 / max | inside a zone | landing |"
     )

@@ -23,7 +23,7 @@ from sarmission.effectiveness import Effectiveness, cell_poc, effectiveness
 from sarmission.errors import PlanningError, ScenarioError
 from sarmission.flown import FlownScore, flown_lower_bound, mission_flown_score
 from sarmission.grid import build_grid, keep_out_union
-from sarmission.mission import build_missions, fitting_fence, flight_time_s
+from sarmission.mission import build_missions, fitting_fence, flight_time_s, mission_stats
 from sarmission.model import RouteScore, score_route
 from sarmission.parameters import FlightParameters, flight_parameters
 from sarmission.path import SortieLeg, build_path
@@ -82,6 +82,12 @@ class MethodResult:
     def predicted_xtrack_m(self) -> float | None:
         """The predicted cross-track bound (largest distance from the plan), metres."""
         return None if self.tracking is None else self.tracking.predicted_xtrack_m
+
+    @property
+    def flown_time_s(self) -> float:
+        """The written missions' flight time, take-off to landing, every sortie,
+        each leg at the speed its items set (mission.mission_stats)."""
+        return sum(mission_stats(m).flight_time_s for m in self.missions)
 
     @property
     def mission_items(self) -> int:
@@ -333,6 +339,7 @@ def comparison_rows(plan: PlanResult) -> list[dict]:
                 "mission_items": r.mission_items,
                 "flown_J": r.flown.J,
                 "flown_length_m": r.flown.length_m,
+                "flown_flight_time_s": r.flown_time_s,
                 "flown_missed_rate": r.flown.missed_rate,
                 "flown_research_rate": r.flown.research_rate,
                 "flown_J_bound": plan.flown_bound,
@@ -391,7 +398,8 @@ def format_table(rows: list[dict]) -> str:
         ("flight_time_s", "time h:m:s", _hms),
         ("missed_rate", "missed %", lambda v: f"{100 * v:.2f}"),
         ("research_rate", "re-search %", lambda v: f"{100 * v:.2f}"),
-        ("path_length_m", "flown km", lambda v: f"{v / 1000:.1f}"),
+        ("flown_length_m", "flown km", lambda v: f"{v / 1000:.1f}"),
+        ("flown_flight_time_s", "flown time", _hms),
         ("path_coverage_rate", "flown cover %", lambda v: f"{100 * v:.2f}"),
         ("flown_missed_rate", "flown missed %", lambda v: f"{100 * v:.2f}"),
         ("flown_research_rate", "flown re-search %", lambda v: f"{100 * v:.2f}"),
@@ -436,9 +444,11 @@ def _metrics_legend(r: MethodResult) -> dict[str, str]:
             "route length": f"{s.length_m / 1000:.1f} km",
         }
     legend |= {
-        "flown length": f"{r.path.length_m() / 1000:.1f} km",
-        "flight time": _hms(r.path_time_s),
+        "flown length": f"{r.flown.length_m / 1000:.1f} km",
+        "flight time": _hms(r.flown_time_s),
     }
+    if len(r.missions) > 1:
+        legend["sorties"] = str(len(r.missions))
     if s is not None:
         legend |= {
             "missed (grid)": f"{100 * s.missed_rate:.2f} %",

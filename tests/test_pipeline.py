@@ -42,3 +42,33 @@ def test_the_setting_comes_back_when_planning_fails():
         assert gc.get_threshold()[0] >= pipeline._GC_THRESHOLD0
         raise RuntimeError("planning failed")
     assert gc.get_threshold() == before
+
+
+def test_the_flown_figures_of_a_split_mission_count_every_sortie(tmp_path):
+    # two sorties, each out from and home to the airport: the table's flown
+    # km and time, the JSON and the map legend are the written missions', not
+    # the planned path's (which has one transit out and one home)
+    import dataclasses
+
+    from shapely.geometry import LineString
+
+    from sarmission.trackcheck import planned_xy
+
+    site = localize(load_scenario(Path(__file__).parents[1] / "examples/uav_sitl.toml"))
+    settings = dataclasses.replace(site.scenario.mission, split=True, max_items=80)
+    site = dataclasses.replace(site, scenario=dataclasses.replace(site.scenario, mission=settings))
+    plan = plan_site(site, ["lanes"])
+    r = plan.results[0]
+    assert len(r.missions) == 2
+    sorties_m = sum(LineString(planned_xy(site, m)).length for m in r.missions)
+    assert r.flown.length_m == pytest.approx(sorties_m, rel=1e-3)
+    assert r.flown.length_m > 1.2 * r.path.length_m()
+    row = pipeline.comparison_rows(plan)[0]
+    assert row["flown_length_m"] == r.flown.length_m
+    # every leg at 22 m/s (search and transit speeds alike)
+    assert row["flown_flight_time_s"] == pytest.approx(sorties_m / 22.0, rel=1e-3)
+    table = pipeline.format_table([row])
+    assert f"{r.flown.length_m / 1000:.1f}" in table.splitlines()[2].split()
+    legend = pipeline._metrics_legend(r)
+    assert legend["flown length"] == f"{r.flown.length_m / 1000:.1f} km"
+    assert legend["sorties"] == "2"

@@ -19,7 +19,10 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+from pyproj import Geod
 
+from sarmission.mission import mission_stats
 from sarmission.pipeline import plan_scenario, write_plan_result
 from sarmission.trackcheck import check_track, planned_xy, track_xy
 from tests.sitl import fly_mission
@@ -43,9 +46,12 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for r in plan.results:
         folder = out / r.method if several else out
-        heading = _runway_heading_deg(site)
         split = len(r.missions) > 1
         for k, mission in enumerate(r.missions, start=1):
+            heading = _runway_heading_deg(site, mission)
+            # simulated seconds: the planned flight at the slowest speed, twice over
+            slowest = min(site.scenario.aircraft.search_speed_mps, mission.cruise_speed_mps)
+            timeout_s = max(1200.0, 2.0 * mission_stats(mission).distance_m / slowest)
             # a split mission: each sortie from the ground, as after a landing
             stem = f"mission_{k}" if split else "mission"
             with tempfile.TemporaryDirectory() as tmp:
@@ -56,6 +62,7 @@ def main(argv: list[str] | None = None) -> int:
                     (home_ll.lat_deg, home_ll.lon_deg, 0.0, heading),
                     speedup=args.speedup,
                     extra_params=extra,
+                    flight_timeout_s=timeout_s,
                 )
             xy = track_xy(site, track.lat_deg, track.lon_deg)
             np.savetxt(
@@ -90,9 +97,18 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _runway_heading_deg(site) -> float:
+def _runway_heading_deg(site, mission) -> float:
+    """The heading SITL's aircraft stands on: the scenario's runway heading,
+    else the one the mission climbs out on (take-off to its first waypoint:
+    without a runway heading the plan picks one, sarmission.runway)."""
     h = site.scenario.runway_heading_deg
-    return float(h) if h is not None else 0.0
+    if h is not None:
+        return float(h)
+    first = next(i for i in mission.items if i.command == mavlink.MAV_CMD_NAV_WAYPOINT)
+    azimuth, _, _ = Geod(ellps="WGS84").inv(
+        mission.home.lon_deg, mission.home.lat_deg, first.lon_deg, first.lat_deg
+    )
+    return azimuth % 360.0
 
 
 if __name__ == "__main__":

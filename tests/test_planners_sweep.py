@@ -213,6 +213,43 @@ def test_trimmed_ends_stay_trimmed_only_where_a_neighbour_joins_them():
     assert flown[2].a == cut[2].a and flown[1].a == cut[1].a  # the west join 2-1 keeps them
 
 
+PAPER_SECTION4 = Path(__file__).resolve().parents[1] / "examples/paper_section4.toml"
+
+
+def test_trim_keeps_ends_a_zone_lies_ahead_of_and_trims_ends_beside_one():
+    """paper_section4's rows, as the comb lays them (km): an end a zone lies
+    ahead of keeps its place (the way round the zone beyond it sweeps nothing
+    there), an end that only passes a zone's corner is trimmed like any other."""
+    from shapely.ops import unary_union
+
+    from sarmission.planners.sweep import trimmed
+
+    site = localize(load_scenario(PAPER_SECTION4))
+    zones = unary_union([z.keep_out for z in site.zones])
+    r_s = site.scenario.aircraft.sensor_radius_m
+    lanes = [
+        # west end at the circle; east end at the band, 37 km past the rectangle's north corner
+        Swath((-114.4 * KM, 0.0), (120.0 * KM, 0.0), 1, 2, 2 * r_s),
+        # west end at the area's edge, east end into the rectangle's west corner
+        Swath((-200.0 * KM, -80.0 * KM), (5.0 * KM, -80.0 * KM), 1, 1, 2 * r_s),
+    ]
+    row0, row80 = trimmed(site, lanes, r_s, zones)
+    assert row0.a == lanes[0].a  # the circle ahead: kept
+    assert row0.b == pytest.approx((120.0 * KM - r_s, 0.0))  # the rectangle beside: trimmed
+    assert row80.a == pytest.approx((-200.0 * KM + r_s, -80.0 * KM))  # the area's edge
+    assert row80.b == lanes[1].b  # the rectangle ahead: kept
+
+
+def test_sweep_on_paper_section4_below_the_best_grid_route():
+    """The comb (four rows, a band down the east side, the bottom row back to
+    the south-west corner) with its rows trimmed at the band: flown J 1.5594,
+    under optimised's 1.5776 (it was 1.6053 while the rows' ends beside the
+    rectangle were left untrimmed and their turns swept the band again)."""
+    site = localize(load_scenario(PAPER_SECTION4))
+    plan = SweepPlanner().plan_path(site, build_grid(site))
+    assert flown_score(site, plan.path).J < 1.5776
+
+
 def _runway_site(heading_deg):
     from dataclasses import replace
 

@@ -97,6 +97,8 @@ MANY_LANES = 60  # lanes beyond which only the plain set is flown, at MANY_LANES
 MANY_LANES_TRIMS = (0.5, -1.0)
 LANE_SETS = 6  # candidate lane sets (of sweep_lanes) ordered, flown and scored
 MAX_LEAVE_OUT_TRIALS = 8  # short lanes tried left out, shortest first
+FINALISTS = 2  # lane sets (their best trim each) given the leave-out and the full score
+AHEAD_RS = 0.5  # of r_s: a zone this close to the lane's continuation keeps its end
 IMPROVE_S = 20.0  # CPU seconds after which no more candidates are tried (a safety valve;
 # CPU, not wall time, so a loaded machine does not change the plan)
 
@@ -306,20 +308,29 @@ def end_bands(poly, angle_rad: float, width_m: float) -> tuple:
 
 def trimmed(site: LocalScenario, lanes: list[Swath], trim_m: float, zones=None) -> list[Swath]:
     """Lane ends at the area's edge (within r_s of it), or inside the region
-    away from every zone (where a cell of the decomposition ends), pulled in by
-    ``trim_m``: the turns beyond them sweep that water too, and k2 = 5 prices
-    what they do not below the flight it saves (the trim is chosen on flown J).
-    Ends near a zone (``zones``, the keep-outs' union) keep their place."""
+    where no zone lies ahead of them (where a cell of the decomposition or a
+    comb's band begins), pulled in by ``trim_m``: the turns beyond them sweep
+    that water too, and k2 = 5 prices what they do not below the flight it
+    saves (the trim is chosen on flown J). Ends that a zone (``zones``, the
+    keep-outs' union) lies ahead of, within ``trim_m`` + r_s along the lane
+    and ``AHEAD_RS`` r_s across it, keep their place: the way round the zone
+    beyond them does not sweep what a trim would leave. A zone beside an end
+    but not ahead of it (a band's rows passing a zone's corner) does not stop
+    the trim: the turn beyond the end is flown clear of it."""
     if trim_m <= 0.0:
         return lanes
     r_s = site.scenario.aircraft.sensor_radius_m
     edge = site.area.exterior
+    reach_m = trim_m + r_s
 
-    def cuts(p) -> bool:
-        pt = shapely.points(*p)
-        if edge.distance(pt) < r_s:
+    def cuts(p, ux: float, uy: float) -> bool:
+        """Whether the end ``p``, the lane leaving it along (ux, uy), is trimmed."""
+        if edge.distance(shapely.points(*p)) < r_s:
             return True
-        return zones is None or zones.distance(pt) > 2.0 * r_s
+        if zones is None:
+            return True
+        ahead = LineString([p, (p[0] + reach_m * ux, p[1] + reach_m * uy)])
+        return zones.distance(ahead) > AHEAD_RS * r_s
 
     out = []
     for w in lanes:
@@ -328,8 +339,8 @@ def trimmed(site: LocalScenario, lanes: list[Swath], trim_m: float, zones=None) 
             out.append(w)
             continue
         ux, uy = (w.b[0] - w.a[0]) / length, (w.b[1] - w.a[1]) / length
-        cut_a = trim_m if cuts(w.a) else 0.0
-        cut_b = trim_m if cuts(w.b) else 0.0
+        cut_a = trim_m if cuts(w.a, -ux, -uy) else 0.0
+        cut_b = trim_m if cuts(w.b, ux, uy) else 0.0
         scale = min(1.0, 0.5 * length / max(cut_a + cut_b, 1e-9))
         cut_a, cut_b = cut_a * scale, cut_b * scale
         a = (w.a[0] + cut_a * ux, w.a[1] + cut_a * uy)
@@ -583,6 +594,30 @@ def _pick(scored: list) -> tuple:
     return min(near, key=lambda c: (c[0].missed_rate, _rank(c[0])))
 
 
+def _left_out(cand: tuple, attempt, r_s: float, cpu_started: float) -> tuple:
+    """``cand`` (score, trim, flown, lanes, label) with its short lanes left
+    out one at a time, shortest first, while flown J drops, and the number
+    left out. ``attempt(lanes, trim)`` orders, flies and scores a lane set."""
+    best, left_out = cand, 0
+    small = sorted(
+        (w for w in cand[3] if w.length_m < DROP_SHORTER_THAN * r_s), key=lambda w: w.length_m
+    )
+    for w in small[:MAX_LEAVE_OUT_TRIALS] if len(cand[3]) <= MANY_LANES else []:
+        if time.process_time() - cpu_started > IMPROVE_S:
+            break
+        base = [v for v in best[3] if v is not w]
+        if not base:
+            break
+        try:
+            score, got = attempt(base, best[1])
+        except PlanningError:
+            continue
+        if _rank(score) < _rank(best[0]):
+            best = (score, best[1], got, base, best[4])
+            left_out += 1
+    return (*best, left_out)
+
+
 class SweepPlanner:
     """Continuous lanes, ordered as a TSP on the true turn and detour costs."""
 
@@ -664,27 +699,28 @@ class SweepPlanner:
                 run(lanes, trim, label)
         if not tried:
             raise failure
-        best = _pick(tried)
         # lanes whose water is not worth the flight to them (a sliver beside a
-        # zone, a pocket mopped up): left out one at a time while flown J drops
-        left_out = 0
-        small = sorted(
-            (w for w in best[3] if w.length_m < DROP_SHORTER_THAN * r_s), key=lambda w: w.length_m
-        )
-        for w in small[:MAX_LEAVE_OUT_TRIALS] if len(best[3]) <= MANY_LANES else []:
-            if time.process_time() - cpu_started > IMPROVE_S:
+        # zone, a pocket mopped up): left out one at a time while flown J drops,
+        # in the pick and in the best other lane sets (a set whose short lanes
+        # cost it the lead can win without them); the finalists are then
+        # scored on the full lattice, which decides: the judge's coarser
+        # lattice is a few thousandths of J off, about what separates them
+        finalists = [_pick(tried)]
+        for cand in sorted(tried, key=lambda c: _rank(c[0])):
+            if len(finalists) >= FINALISTS:
                 break
-            base = [v for v in best[3] if v is not w]
-            if not base:
+            if all(_lanes_key(cand[3]) != _lanes_key(f[3]) for f in finalists):
+                finalists.append(cand)
+        finals = []
+        for n_final, cand in enumerate(finalists):
+            if n_final and time.process_time() - cpu_started > IMPROVE_S:
                 break
-            try:
-                score, got = attempt(base, best[1])
-            except PlanningError:
-                continue
-            if _rank(score) < _rank(best[0]):
-                best = (score, best[1], got, base, best[4])
-                left_out += 1
-        _, trim, (path, flown, refused, dropped), _, label = best
+            score, trim, got, lanes, label, left_out = _left_out(cand, attempt, r_s, cpu_started)
+            full = score_lines(site, search_runs(got[0]), got[0].length_m())
+            finals.append((full, trim, got, lanes, label, left_out))
+        best = _pick(finals)
+        left_out = best[5]
+        _, trim, (path, flown, refused, dropped), _, label, _ = best
         elapsed = time.perf_counter() - started
         return PathPlan(
             method=self.name,

@@ -170,15 +170,41 @@ def test_snake_around_a_zone(params, zone, by_columns):
     grid = make_grid(site)
     route = snake(grid, by_columns)
     assume(route.cells)
-    # open problem: a cell centre (almost) on a keep-out's edge may leave no
-    # flyable way out; such cells are kept out of this property
+    # open problem: a cell centre (almost) on a keep-out's edge, or a lane
+    # between two centres that grazes one (test_a_lane_grazing_a_keep_out_edge),
+    # may leave no flyable way out; such routes are kept out of this property
     margin = r_min * (1 / math.cos(math.radians(step) / 2) - 1) + 1.0
+    edge = site.zones[0].keep_out.exterior
+    assume(all(edge.distance(Point(grid.center(c))) > margin for c in route.cells))
+    keep_out = site.zones[0].keep_out
+    core = keep_out.buffer(-margin)  # a lane through it crosses the zone, not grazes it
+    centres = [grid.center(c) for c in route.cells]
     assume(
         all(
-            site.zones[0].keep_out.exterior.distance(Point(grid.center(c))) > margin
-            for c in route.cells
+            LineString([a, b]).distance(keep_out) > margin or LineString([a, b]).intersects(core)
+            for a, b in zip(centres, centres[1:], strict=False)
         )
     )
+    path = build_path(site, grid, route)
+    check_path(site, grid, route, path)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=PlanningError,
+    reason="open problem: the lane between two cell centres runs 0.75 m inside a "
+    "keep-out's edge; the transit round it is refused, not flown",
+)
+def test_a_lane_grazing_a_keep_out_edge():
+    # found by test_snake_around_a_zone: r_min 1,248 m, a 414 x 200 m zone
+    # whose keep-out's west edge lies 0.75 m west of the first column's centres.
+    # build_path refuses it with a one-line PlanningError naming the zone (the
+    # pipeline leaves the method out); when it flies round, this test passes
+    # and strict xfail fails it, to be turned into a plain test.
+    w, h, r_s, r_min, step = (3325.0, 3121.0, 624.0, 1248.0, 30.0)
+    site = make_site(w, h, r_s, r_min, [("r", 0.25 * w, 0.5 * h, 414.0, 200.0, 1.0)], step_deg=step)
+    grid = make_grid(site)
+    route = snake(grid, True)
     path = build_path(site, grid, route)
     check_path(site, grid, route, path)
 

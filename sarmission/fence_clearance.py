@@ -44,6 +44,7 @@ from pyproj import Geod, Transformer
 from shapely.geometry import Polygon
 
 from sarmission.errors import PlanningError
+from sarmission.trackcheck import segment_m
 from sarmission.types import (
     CircleZone,
     FenceCircle,
@@ -131,10 +132,23 @@ def _aeqd_at(lat_deg: float, lon_deg: float) -> Transformer:
     )
 
 
+# Points measured against a ring's edges at once (n x edges floats per batch).
+_GAP_BATCH = 1 << 20
+
+
 def _polygon_gap(poly: Polygon, x, y) -> np.ndarray:
-    pts = shapely.points(np.asarray(x), np.asarray(y))
-    d = shapely.distance(poly.exterior, pts)
-    inside = shapely.contains_xy(poly, np.asarray(x), np.asarray(y))
+    """Signed distance of points (x, y) from the polygon's exterior, negative
+    inside. The distance is shapely's (GEOS's point-to-segment, the least
+    over the ring's edges: trackcheck.segment_m) without a shapely point per
+    sample, which would cost more than the measuring."""
+    x, y = np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
+    ring = np.asarray(poly.exterior.coords, dtype=float)
+    a, b = ring[:-1], ring[1:]
+    d = np.empty(len(x))
+    step = max(1, _GAP_BATCH // max(1, len(a)))
+    for i in range(0, len(x), step):
+        d[i : i + step] = segment_m(x[i : i + step, None], y[i : i + step, None], a, b).min(axis=1)
+    inside = shapely.contains_xy(poly, x, y)
     return np.where(inside, -d, d)
 
 
@@ -290,15 +304,18 @@ def flown_polyline(site: LocalScenario, mission: Mission) -> np.ndarray:
 
 def _samples(xy: np.ndarray, near: Polygon, reach_m: float) -> np.ndarray:
     segs = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
-    close = shapely.dwithin(segs, near, reach_m)
-    out = []
-    for (a, b), hit in zip(zip(xy[:-1], xy[1:], strict=True), close, strict=True):
-        if not hit:
-            continue
-        n = max(1, int(math.ceil(math.dist(a, b) / SAMPLE_M)))
-        t = np.linspace(0.0, 1.0, n + 1)[:, None]
-        out.append(a + (b - a) * t)
-    return np.vstack(out) if out else np.zeros((0, 2))
+    close = np.flatnonzero(shapely.dwithin(segs, near, reach_m))
+    if not len(close):
+        return np.zeros((0, 2))
+    a, b = xy[close], xy[close + 1]
+    n = np.array([max(1, math.ceil(math.dist(p, q) / SAMPLE_M)) for p, q in zip(a, b, strict=True)])
+    # each close segment at n + 1 fractions k / n, in order: what
+    # np.linspace(0, 1, n + 1) gives (k * (1 / n), the last exactly 1)
+    seg = np.repeat(np.arange(len(close)), n + 1)
+    k = np.arange(len(seg)) - np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)
+    t = k * (1.0 / n[seg])
+    t[k == n[seg]] = 1.0
+    return a[seg] + (b[seg] - a[seg]) * t[:, None]
 
 
 def mission_clearances(site: LocalScenario, mission: Mission) -> list[Clearance]:

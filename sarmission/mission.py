@@ -367,16 +367,22 @@ def _items(site: LocalScenario, points: Sequence[PathPoint]) -> list[MissionItem
     ]
     searching = False
     last_wp: MissionItem | None = None
+    # every waypoint's position in one transform: the same figures as
+    # site.frame.latlon point by point, without a PROJ call per waypoint
+    lat, lon = site.frame.to_geodetic(
+        np.array([p.x_m for p in pts[start:end]], dtype=float),
+        np.array([p.y_m for p in pts[start:end]], dtype=float),
+    )
+    lats, lons = np.atleast_1d(lat).tolist(), np.atleast_1d(lon).tolist()
     for i in range(start, end):
         p = pts[i]
-        ll = site.frame.latlon(p.x_m, p.y_m)
         alt = aircraft.search_altitude_m if p.phase == Phase.SEARCH else aircraft.transit_altitude_m
         last_wp = MissionItem(
             command=mavlink.MAV_CMD_NAV_WAYPOINT,
             frame=NAV_FRAME,
             param4=nan,
-            lat_deg=ll.lat_deg,
-            lon_deg=ll.lon_deg,
+            lat_deg=lats[i - start],
+            lon_deg=lons[i - start],
             alt_m=alt,
         )
         items.append(last_wp)
@@ -616,13 +622,57 @@ def _split(
             return False  # no flight between the airport and this end
         return True
 
+    # Time along the path up to each point (each leg at the speed
+    # flight_time_s flies it), for the bound in ``beyond_limits``.
+    xy = np.array([(p.x_m, p.y_m) for p in pts], dtype=float)
+    search_leg = np.array([_is_search_leg(p, q) for p, q in zip(pts, pts[1:], strict=False)])
+    aircraft = site.scenario.aircraft
+    leg_s = np.hypot(*np.diff(xy, axis=0).T) / np.where(
+        search_leg, aircraft.search_speed_mps, aircraft.transit_speed_mps
+    )
+    time_to_s = np.concatenate([[0.0], np.cumsum(leg_s)])
+
+    def beyond_limits(a: int, b: int) -> bool:
+        """The sortie from ``a`` to ``b`` is over a limit whatever its flight
+        home, so ``fits`` is False without planning that flight.
+
+        Its flight out and ``pts[a : b + 1]`` alone already are: a flight
+        home (never empty, starting off the search) only adds waypoints and
+        speed changes after them (``_item_count`` of the head is at most the
+        whole sortie's) and legs of positive length (IEEE addition of a
+        non-negative number never lowers a sum: ``flight_time_s`` of the
+        head is at most the whole's). Before counting that head, two O(1)
+        bounds turn away the ends the bisection below probes far beyond what
+        a sortie can hold: each point of the head is a waypoint but the
+        first and last, with take-off, its speed change and a landing on
+        top; and the time along the path (relative 1e-9 for the order of
+        summation)."""
+        head = out_leg(a)
+        if len(head) + (b - a) + 3 > settings.max_items:
+            return True
+        if usable_s is not None and time_to_s[b] - time_to_s[a] > usable_s * (1.0 + 1e-9):
+            return True
+        head_path = FlightPath(head + pts[a : b + 1], path.min_turn_radius_m)
+        if 1 + _item_count(site, head_path.points) > settings.max_items:
+            return True
+        return usable_s is not None and flight_time_s(site, head_path) > usable_s
+
     def fits(a: int, b: int) -> bool:
-        if not reachable(b):
+        """``reachable(b)`` and the sortie from ``a`` to ``b`` within the
+        limits; the flight out from ``b`` (the next sortie's, which the
+        limits do not need) is planned only for a sortie within them."""
+        if beyond_limits(a, b):
+            return False
+        try:
+            home_leg(b)
+        except PlanningError:
             return False
         sub = sortie(a, b)
         if 1 + _item_count(site, sub.points) > settings.max_items:
             return False
-        return usable_s is None or flight_time_s(site, sub) <= usable_s
+        if usable_s is not None and flight_time_s(site, sub) > usable_s:
+            return False
+        return reachable(b)
 
     # Chunk ends are search points, so every sortie starts and ends searching.
     pos = {i: k for k, i in enumerate(search_idx)}

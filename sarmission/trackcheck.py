@@ -20,6 +20,7 @@ Pure functions over numpy arrays and shapely geometry; no I/O.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -83,34 +84,74 @@ def crosstrack_m(planned: np.ndarray, track: np.ndarray) -> np.ndarray:
     track = np.asarray(track, float)
     if len(planned) < 3 or len(track) == 0:
         return shapely.distance(LineString(planned), shapely.points(track))
-    # GEOS would measure every point against every segment (a long track on a
-    # long plan). Instead: the nearest segment of every 16th point, through a
-    # tree; each point's distance to its two samples' nearest segments bounds
-    # its own; then only the segments whose boxes come that close are measured.
-    a, b = planned[:-1], planned[1:]
-    tree = shapely.STRtree(shapely.linestrings(np.stack([a, b], axis=1)))
-    n = len(track)
-    sample = np.arange(0, n, _SAMPLE_EVERY)
-    if sample[-1] != n - 1:
-        sample = np.append(sample, n - 1)
-    near = tree.query_nearest(shapely.points(track[sample]), all_matches=False)[1]
-    at = np.searchsorted(sample, np.arange(n), side="right") - 1
-    j0, j1 = near[at], near[np.minimum(at + 1, len(sample) - 1)]
-    px, py = track[:, 0], track[:, 1]
-    bound = np.minimum(segment_m(px, py, a[j0], b[j0]), segment_m(px, py, a[j1], b[j1]))
-    point, seg = tree.query(shapely.box(px - bound, py - bound, px + bound, py + bound))
-    out = bound.copy()
-    if len(point):
-        if (np.diff(point) < 0).any():
-            order = np.argsort(point, kind="stable")
-            point, seg = point[order], seg[order]
-        d = segment_m(px[point], py[point], a[seg], b[seg])
-        first = np.flatnonzero(np.r_[True, point[1:] != point[:-1]])
-        owner = point[first]
-        out[owner] = np.minimum(out[owner], np.minimum.reduceat(d, first))
-    return out
+    near = _Nearest(planned, track)
+    return near.exact(np.arange(len(track)))
 
 
+def crosstrack_max_m(planned: np.ndarray, track: np.ndarray) -> float:
+    """``crosstrack_m(planned, track).max()`` (0 for no points), measuring
+    only the points that could hold it: every point's bound (the distance to
+    a segment near it) is at least its distance, so once the largest
+    distance measured is at least every unmeasured point's bound, none of
+    those can exceed it. The points are measured in order of falling bound,
+    a growing batch at a time; each measured as :func:`crosstrack_m` would."""
+    planned = np.asarray(planned, float)
+    track = np.asarray(track, float)
+    if len(track) == 0:
+        return 0.0
+    if len(planned) < 3:
+        return float(crosstrack_m(planned, track).max())
+    near = _Nearest(planned, track)
+    order = np.argsort(-near.bound, kind="stable")
+    best, done, batch = -math.inf, 0, _MAX_FIRST_BATCH
+    while done < len(order) and best < near.bound[order[done]]:
+        best = max(best, float(near.exact(order[done : done + batch]).max()))
+        done += batch
+        batch *= 2
+    return best
+
+
+class _Nearest:
+    """The planned polyline's segments in a tree and, per track point, a
+    bound on its distance from them: the distance to the nearest segment of
+    the sampled point (every 16th, through the tree) before and after it.
+
+    GEOS would measure every point against every segment (a long track on a
+    long plan); :meth:`exact` measures a point only against the segments
+    whose boxes come within its bound."""
+
+    def __init__(self, planned: np.ndarray, track: np.ndarray) -> None:
+        self.a, self.b = a, b = planned[:-1], planned[1:]
+        self.tree = tree = shapely.STRtree(shapely.linestrings(np.stack([a, b], axis=1)))
+        n = len(track)
+        sample = np.arange(0, n, _SAMPLE_EVERY)
+        if sample[-1] != n - 1:
+            sample = np.append(sample, n - 1)
+        near = tree.query_nearest(shapely.points(track[sample]), all_matches=False)[1]
+        at = np.searchsorted(sample, np.arange(n), side="right") - 1
+        j0, j1 = near[at], near[np.minimum(at + 1, len(sample) - 1)]
+        self.px, self.py = px, py = track[:, 0], track[:, 1]
+        self.bound = np.minimum(segment_m(px, py, a[j0], b[j0]), segment_m(px, py, a[j1], b[j1]))
+
+    def exact(self, idx: np.ndarray) -> np.ndarray:
+        """The distances of the track points ``idx`` from the plan."""
+        a, b = self.a, self.b
+        px, py, bound = self.px[idx], self.py[idx], self.bound[idx]
+        point, seg = self.tree.query(shapely.box(px - bound, py - bound, px + bound, py + bound))
+        out = bound.copy()
+        if len(point):
+            if (np.diff(point) < 0).any():
+                order = np.argsort(point, kind="stable")
+                point, seg = point[order], seg[order]
+            d = segment_m(px[point], py[point], a[seg], b[seg])
+            first = np.flatnonzero(np.r_[True, point[1:] != point[:-1]])
+            owner = point[first]
+            out[owner] = np.minimum(out[owner], np.minimum.reduceat(d, first))
+        return out
+
+
+# Track points measured exactly at first by crosstrack_max_m (doubling after).
+_MAX_FIRST_BATCH = 256
 _SAMPLE_EVERY = 16
 
 
@@ -165,6 +206,14 @@ def track_crosstrack_m(
     xt = np.zeros(len(track))
     xt[~on_plan] = crosstrack_m(planned, track[~on_plan])
     return xt
+
+
+def track_crosstrack_max_m(
+    planned: np.ndarray, track: np.ndarray, on_plan: np.ndarray | None = None
+) -> float:
+    """``track_crosstrack_m(planned, track, on_plan).max()`` for a non-empty
+    track, through :func:`crosstrack_max_m` (the points on the plan count 0)."""
+    return crosstrack_max_m(planned, track if on_plan is None else track[~on_plan])
 
 
 def check_track(

@@ -88,7 +88,7 @@ from sarmission.trackcheck import (
     crosstrack_m,
     planned_xy,
     segment_m,
-    track_crosstrack_m,
+    track_crosstrack_max_m,
 )
 from sarmission.tracking import L1Settings, PredictedTrack, StopCheck, predict_track
 from sarmission.tracking_px4 import PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, NPFGSettings
@@ -338,22 +338,24 @@ def _predicted(
     n = len(missions)
     order = [first] + [i for i in range(n) if i != first] if 0 <= first < n else list(range(n))
     worst_m = 0.0
-    flown: list[tuple[np.ndarray, PredictedTrack, np.ndarray] | None] = [None] * n
+    flown: list[tuple[np.ndarray, PredictedTrack, float] | None] = [None] * n
     for i in order:
         xy, speeds = mission_legs(site, missions[i])
         watch = None if cut is None else _CrosstrackWatch(xy, cut, worst_m)
         track = _flight(missions[i], xy, speeds, l1, watch)
         if watch is not None and watch.stopped:
             return None, i
-        xt = track_crosstrack_m(xy, track.xy, track.settled)
-        worst_m = max(worst_m, float(xt.max()))
+        # a mission's largest cross-track is all the choice needs of it; every
+        # point's is measured for the worst mission's check alone (below)
+        xt_max = track_crosstrack_max_m(xy, track.xy, track.settled)
+        worst_m = max(worst_m, xt_max)
         if cut is not None and cut(worst_m):
             return None, i
-        flown[i] = (xy, track, xt)
-    xtracks = [float(f[2].max()) for f in flown]
+        flown[i] = (xy, track, xt_max)
+    xtracks = [f[2] for f in flown]
     w = xtracks.index(max(xtracks))
-    xy, track, xt = flown[w]
-    check = check_track(site, xy, track.xy, track.settled, crosstrack=xt)
+    xy, track, _ = flown[w]
+    check = check_track(site, xy, track.xy, track.settled)
     return (check, min(zone_clearance_m(site, f[1].xy) for f in flown)), w
 
 

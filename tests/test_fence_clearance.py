@@ -167,3 +167,44 @@ def test_generated_scenarios_keep_the_tolerance_by_both_models(
         assume(False)
     assert _all_clear(plan) == []
     _fences_cover_their_zones(plan)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([10.0, 300.0, 3000.0, 30000.0]))
+def test_polygon_gaps_and_samples_are_shapelys_and_linspaces(seed, spread_m):
+    # the gap is measured without a shapely point per sample and the samples
+    # laid without a loop per leg: the same figures as shapely's distance and
+    # np.linspace per leg
+    import shapely
+    from shapely import affinity
+    from shapely.geometry import Polygon, box
+
+    from sarmission.fence_clearance import SAMPLE_M, _polygon_gap, _samples
+
+    rng = np.random.default_rng(seed)
+    fence = affinity.rotate(box(-3000.0, -1200.0, 3000.0, 1200.0), rng.uniform(0, 90))
+    fence = fence.buffer(400.0, join_style="mitre") if seed % 2 else fence
+    fence = affinity.translate(fence, *rng.uniform(-1e5, 1e5, 2))
+    poly = Polygon(fence.exterior.coords) if seed % 3 else fence.buffer(50.0, quad_segs=8)
+    c = np.asarray(poly.centroid.coords[0])
+    x, y = (c + rng.normal(0.0, spread_m, (5000, 2))).T
+    ring = np.asarray(poly.exterior.coords)
+    on_edges = ring[:-1] + (ring[1:] - ring[:-1]) * rng.random((len(ring) - 1, 1))
+    x, y = np.r_[x, ring[:, 0], on_edges[:, 0]], np.r_[y, ring[:, 1], on_edges[:, 1]]
+    d = shapely.distance(poly.exterior, shapely.points(x, y))
+    want = np.where(shapely.contains_xy(poly, x, y), -d, d)
+    assert np.array_equal(_polygon_gap(poly, x, y), want)
+
+    xy = c + np.cumsum(rng.normal(0.0, spread_m / 3.0, (300, 2)), axis=0)
+    xy[5:8] = xy[4]  # legs of no length
+    legs = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
+    close = shapely.dwithin(legs, poly, 0.5 * spread_m)
+    want = [
+        a
+        + (b - a)
+        * np.linspace(0.0, 1.0, max(1, math.ceil(math.dist(a, b) / SAMPLE_M)) + 1)[:, None]
+        for a, b, hit in zip(xy[:-1], xy[1:], close, strict=True)
+        if hit
+    ]
+    got = _samples(xy, poly, 0.5 * spread_m)
+    assert np.array_equal(got, np.vstack(want) if want else np.zeros((0, 2)))

@@ -473,3 +473,106 @@ def test_split_with_a_given_transit_flies_its_polylines():
         want = graph.shortest_path(climb, xy[-1])
         assert len(xy) == len(want)
         assert all(math.dist(p, q) < 0.01 for p, q in zip(xy, want, strict=True)), m.name
+
+
+def _plain_split(site, path):
+    """The sortie split as first written (the reference): every end the
+    bisection probes, however far beyond what a sortie can hold, has its
+    flights to and from the airport planned before the limits are asked."""
+    from sarmission.mission import (
+        _flyable_ends,
+        _item_count,
+        _mission,
+        _runway_ends,
+        build_fence,
+        usable_endurance_s,
+    )
+    from sarmission.path import SortieLeg
+
+    settings = site.scenario.mission
+    usable_s = usable_endurance_s(site)
+    fence = build_fence(site)
+    out_line, home_line = _flyable_ends(site, path, SortieLeg(site))
+    pts = path.points
+    search_idx = [i for i, p in enumerate(pts) if p.phase == Phase.SEARCH]
+    _, _, first, last = _runway_ends(site, path)
+
+    def out_leg(a):
+        if a == first:
+            return pts[:first]
+        head = (pts[0],) if first > 1 else ()
+        return head + tuple(PathPoint(x, y, Phase.TRANSIT_OUT) for x, y in out_line(a)[:-1])
+
+    def home_leg(b):
+        if b == last:
+            return pts[last + 1 :]
+        tail = (pts[-1],) if last < len(pts) - 2 else ()
+        return tuple(PathPoint(x, y, Phase.TRANSIT_HOME) for x, y in home_line(b)[1:]) + tail
+
+    def sortie(a, b):
+        return FlightPath(out_leg(a) + pts[a : b + 1] + home_leg(b), path.min_turn_radius_m)
+
+    def reachable(b):
+        try:
+            home_leg(b)
+            if b != last:
+                out_leg(b)
+        except PlanningError:
+            return False
+        return True
+
+    def fits(a, b):
+        if not reachable(b):
+            return False
+        sub = sortie(a, b)
+        if 1 + _item_count(site, sub.points) > settings.max_items:
+            return False
+        return usable_s is None or flight_time_s(site, sub) <= usable_s
+
+    pos = {i: k for k, i in enumerate(search_idx)}
+    chunks = []
+    a = first
+    while a != last:
+        lo, hi = pos[a] + 1, len(search_idx) - 1
+        while lo < hi and not reachable(search_idx[lo]):
+            lo += 1
+        assert fits(a, search_idx[lo])
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if fits(a, search_idx[mid]):
+                lo = mid
+            else:
+                hi = mid - 1
+        chunks.append((a, search_idx[lo]))
+        a = search_idx[lo]
+    return [_mission(site, sortie(a, b), fence, name="") for a, b in chunks]
+
+
+@pytest.mark.parametrize(
+    ("max_items", "endurance_s"), [(120, None), (250, None), (655, 1500.0), (655, 2400.0)]
+)
+def test_split_is_the_plain_bisection(max_items, endurance_s):
+    # the split answers the ends far beyond a sortie's limits without
+    # planning the flights to and from the airport there: the same sorties,
+    # item for item, as the bisection that plans them at every end it probes
+    # (tests/data/uav_two_zones.toml's square route, cut by items or by time)
+    from pathlib import Path
+
+    from sarmission.grid import build_grid
+    from sarmission.path import build_path
+    from sarmission.planners import get_planner
+    from sarmission.scenario import load_scenario, localize
+
+    scenario = load_scenario(Path(__file__).parent / "data" / "uav_two_zones.toml")
+    scenario = dataclasses.replace(
+        scenario,
+        mission=dataclasses.replace(scenario.mission, max_items=max_items, split=True),
+        aircraft=dataclasses.replace(scenario.aircraft, endurance_s=endurance_s),
+    )
+    site = localize(scenario)
+    grid = build_grid(site)
+    path = build_path(site, grid, get_planner("square").plan(site, grid))
+    missions = build_missions(site, path)
+    plain = _plain_split(site, path)
+    assert len(missions) >= 3
+    assert [m.items for m in missions] == [m.items for m in plain]

@@ -5,7 +5,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point
 
-from sarmission.trackcheck import check_track, crosstrack_m, planned_xy, zone_intrusion
+from sarmission.trackcheck import (
+    check_track,
+    crosstrack_m,
+    crosstrack_max_m,
+    planned_xy,
+    track_crosstrack_m,
+    track_crosstrack_max_m,
+    zone_intrusion,
+)
 from sarmission.types import CircleZone, LatLon, LocalZone
 from tests.sites import KM, km_box, make_site
 
@@ -88,3 +96,49 @@ def test_planned_polyline_of_a_mission_runs_from_the_airport_back_to_it():
     airport = np.array(plan.site.airport_xy)
     assert np.hypot(*(xy[0] - airport)) < 0.01 and np.hypot(*(xy[-1] - airport)) < 0.01
     assert len(xy) > 20
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(2, 400),
+    st.integers(1, 3000),
+    st.sampled_from([1.0, 20.0, 300.0]),
+)
+def test_the_largest_crosstrack_is_the_largest_of_every_points(seed, n_plan, n_track, spread_m):
+    # crosstrack_max_m measures only the points whose bound could beat the
+    # largest found: the same figure as measuring every point
+    rng = np.random.default_rng(seed)
+    planned = np.cumsum(rng.normal(0.0, 200.0, (n_plan, 2)), axis=0)
+    along = planned[rng.integers(0, n_plan, n_track)]
+    track = along + rng.normal(0.0, spread_m, (n_track, 2))
+    assert crosstrack_max_m(planned, track) == float(crosstrack_m(planned, track).max())
+    on_plan = rng.random(n_track) < 0.5
+    assert track_crosstrack_max_m(planned, track, on_plan) == float(
+        track_crosstrack_m(planned, track, on_plan).max()
+    )
+
+
+def test_the_largest_crosstrack_of_a_predicted_uav_sortie():
+    # a real case: a UAV sortie of bulb turns flown by the L1 model, most of
+    # its points in turns (measured), the rest laid on the legs (0)
+    from pathlib import Path
+
+    from sarmission.grid import build_grid
+    from sarmission.mission import build_missions
+    from sarmission.path import build_path
+    from sarmission.planners import get_planner
+    from sarmission.scenario import load_scenario, localize
+    from sarmission.tracking import L1Settings
+    from sarmission.trackplan import _flight, mission_legs
+
+    site = localize(load_scenario(Path(__file__).parent / "data" / "uav_two_zones.toml"))
+    grid = build_grid(site)
+    path = build_path(site, grid, get_planner("paper-dp").plan(site, grid))
+    mission = build_missions(site, path)[0]
+    xy, speeds = mission_legs(site, mission)
+    for l1 in (L1Settings(8.0, wp_radius_m=30.0), L1Settings(17.0, wp_radius_m=90.0)):
+        track = _flight(mission, xy, speeds, l1)
+        assert track.settled.any() and not track.settled.all()
+        full = track_crosstrack_m(xy, track.xy, track.settled)
+        assert track_crosstrack_max_m(xy, track.xy, track.settled) == float(full.max()) > 10.0

@@ -52,9 +52,11 @@ predicting every candidate to the end would:
   other missions are then not flown at all. The watch measures a point
   against the whole plan only when the legs it flew leave it far enough off
   to matter, so watching costs little beside the flight;
-- a mission's cross-track is measured once, and the full check
-  (percentiles, zone intrusion) made of the worst mission of a candidate
-  only, the one whose figures the choice reports;
+- of a mission only its largest cross-track is measured
+  (:func:`sarmission.trackcheck.crosstrack_max_m`: the points in order of
+  falling bound, until none left can beat the largest found), and every
+  point's with the full check (percentiles, zone intrusion) of the worst
+  mission of a candidate only, the one whose figures the choice reports;
 - a split mission's sorties fly to and from the airport through the
   candidate's own path airspace (sarmission.path.SortieLeg), whose transits
   the rebuilds on the same arcs share.

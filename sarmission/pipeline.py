@@ -13,6 +13,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -90,7 +91,7 @@ class MethodResult:
         """The predicted cross-track bound (largest distance from the plan), metres."""
         return None if self.tracking is None else self.tracking.predicted_xtrack_m
 
-    @property
+    @cached_property  # a geodesic per leg: measured once, read by the row and the map
     def flown_time_s(self) -> float:
         """The written missions' flight time, take-off to landing, every sortie,
         each leg at the speed its items set (mission.mission_stats)."""

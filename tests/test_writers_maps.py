@@ -14,14 +14,13 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 from matplotlib import image as mpimg
-from pymavlink.dialects.v20 import common as mavlink
 from shapely.geometry import LineString, Point, box, shape
 
 sys.path.insert(0, os.path.dirname(__file__))
 from test_mission import make_path, make_site  # noqa: E402
 
 from sarmission.errors import ScenarioError  # noqa: E402
-from sarmission.mission import build_missions, has_position  # noqa: E402
+from sarmission.mission import POSITIONED_COMMANDS, build_missions, has_position  # noqa: E402
 from sarmission.trackcheck import planned_xy  # noqa: E402
 from sarmission.types import CellRoute, Grid, Phase  # noqa: E402
 from sarmission.writers import geojson_dict, swept_coverage, write_outputs  # noqa: E402
@@ -204,8 +203,6 @@ def test_maps_of_a_split_mission_draw_every_sortie_out_and_home(tmp_path):
     doc = json.loads((tmp_path / "s.geojson").read_text())
     legs = [f for f in doc["features"] if f["properties"]["kind"] == "mission_path"]
     assert sorted({f["properties"]["mission"] for f in legs}) == list(range(1, len(missions) + 1))
-    positioned = {mavlink.MAV_CMD_NAV_TAKEOFF, mavlink.MAV_CMD_NAV_WAYPOINT}
-    positioned |= {mavlink.MAV_CMD_NAV_LAND, mavlink.MAV_CMD_DO_LAND_START}
     for k in range(1, len(missions) + 1):
         runs = [f for f in legs if f["properties"]["mission"] == k]
         assert [f["properties"]["phase"] for f in runs] == [p.value for p in Phase]
@@ -216,7 +213,7 @@ def test_maps_of_a_split_mission_draw_every_sortie_out_and_home(tmp_path):
         loader = mavwp.MAVWPLoader()
         loader.load(str(tmp_path / f"s_{k}.waypoints"))
         rows = [loader.wp(i) for i in range(1, loader.count())]
-        written = [[w.y, w.x] for w in rows if w.command in positioned]
+        written = [[w.y, w.x] for w in rows if w.command in POSITIONED_COMMANDS]
         assert np.allclose(drawn, written, atol=1e-7)
         length = sum(f["properties"]["length_m"] for f in runs)
         assert length == pytest.approx(LineString(planned_xy(site, missions[k - 1])).length)

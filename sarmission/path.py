@@ -810,6 +810,15 @@ def _settings(site: LocalScenario) -> tuple[float, float]:
     )
 
 
+def transit_radius_m(site: LocalScenario, fly_r: float) -> float:
+    """The radius the legs at transit speed are flown at: the take-off to the
+    search, the search to the landing and a split mission's sorties out and
+    home (``mission.transit_turn_radius_m``, never below the search arcs'
+    ``fly_r``)."""
+    given = site.scenario.mission.transit_turn_radius_m
+    return fly_r if given is None else max(fly_r, given)
+
+
 class _Shared:
     """An airspace and the keep-out polygons it was built from (held, so
     their ids name them while it lives)."""
@@ -908,8 +917,12 @@ def build_path(
     # stations: every lane's cell centres with the heading flown over them; the
     # airport is a one-station lane at each end (its heading is free)
     # ... and take-off and landing are runway lanes: airport -> climb fix, approach fix -> airport
+    # take-off and landing, and the transits to and from the search, are flown
+    # at transit speed: at the transit radius (the same as the arcs' unless set)
+    fly_t = transit_radius_m(site, fly_r)
+    radius_t = plan_radius_m(fly_t, step) if fly_t > fly_r else radius
     rwy = build_runway(
-        site, grid.center(lanes[-1].cells[-1]), fly_r, radius * step, air.segment_clear
+        site, grid.center(lanes[-1].cells[-1]), fly_t, radius_t * step, air.segment_clear
     )
     stations = (
         [rwy.takeoff_poses()]
@@ -926,12 +939,13 @@ def build_path(
     tick = hooks.loop("joins", len(stations) - 1)
     pull_max_m = site.scenario.aircraft.sensor_radius_m
     for i in range(len(stations) - 1):
+        r_i = radius_t if i in (0, len(stations) - 2) else radius
         joins.append(
-            _join_with_room(air, roomy, stations, i, radius, reach_m, far_m, joins, pull_max_m)
+            _join_with_room(air, roomy, stations, i, r_i, reach_m, far_m, joins, pull_max_m)
         )
         tick(1)
-    out = _lane_pieces(air, stations[0], radius) + joins[0]
-    home = joins[-1] + _lane_pieces(air, stations[-1], radius)
+    out = _lane_pieces(air, stations[0], radius_t) + joins[0]
+    home = joins[-1] + _lane_pieces(air, stations[-1], radius_t)
     search: list[Piece] = []
     for i in range(1, len(stations) - 1):
         search.extend(_roomy_lane_pieces(air, roomy, stations[i], radius))
@@ -962,7 +976,10 @@ def airport_legs(
     on the runway heading, then a transit to ``first``; a transit from ``last``
     to the approach fix, then the final to the airport (:mod:`sarmission.runway`).
     Shared by the path planners (lanes, pattern legs)."""
-    rwy = build_runway(site, last.xy, fly_r, radius * step, air.segment_clear)
+    fly_t = transit_radius_m(site, fly_r)
+    if fly_t > fly_r:  # the legs at transit speed turn wider than the search arcs
+        radius = plan_radius_m(fly_t, step)
+    rwy = build_runway(site, last.xy, fly_t, radius * step, air.segment_clear)
     takeoff, landing = rwy.takeoff_poses(), rwy.landing_poses()
     out = _lane_pieces(air, takeoff, radius) + air.transit(takeoff[-1], first, radius)
     home = air.transit(last, landing[0], radius) + _lane_pieces(air, landing, radius)
@@ -982,7 +999,8 @@ class SortieLeg:
 
     def __init__(self, site: LocalScenario, room_m: float = 0.0) -> None:
         fly_r, self._step = _settings(site)
-        self._radius = plan_radius_m(fly_r, self._step)
+        # the sorties' ways out and home are flown at transit speed
+        self._radius = plan_radius_m(transit_radius_m(site, fly_r), self._step)
         self.chord_max_m = self._radius * self._step
         self._site = site
         self._room_m = room_m if site.zones else 0.0

@@ -21,7 +21,15 @@ file sets no guidance. Next the guidance candidates on those same missions
 radius (the shortest flight first), then heading step and guidance setting,
 keeping the first that meets both bounds (when it needs several sorties,
 the other heading steps of its radius are tried too and the one with the
-fewest sorties kept: a split costs whole transits out and home); when none
+fewest sorties kept: a split costs whole transits out and home). The
+candidates fly the legs at transit speed (take-off to the search, the search
+to the landing, a split mission's sorties out and home) at the radius the
+predicted aircraft holds at that speed and the roll limit
+(:func:`transit_turn_radius_m`) where that is wider than their arcs: a faster
+transit needs a wider turn at the same bank, and widening every search turn
+for it costs far more flight. A candidate tracked within the tolerance but
+closer to a zone than the buffer is built once more with room beside the
+zones for what it lacks (and the candidates after it with that room). When none
 does, the one with the smallest predicted cross-track that clears the zones
 by the buffer, and when
 none clears them, PlanningError naming ``mission.zone_buffer_m`` (the
@@ -92,7 +100,7 @@ from sarmission.trackcheck import (
     segment_m,
     track_crosstrack_max_m,
 )
-from sarmission.tracking import L1Settings, PredictedTrack, StopCheck, predict_track
+from sarmission.tracking import G_MPS2, L1Settings, PredictedTrack, StopCheck, predict_track
 from sarmission.tracking_px4 import PX4_NPFG_PERIOD_S, PX4_NPFG_SW_DST_MLT, NPFGSettings
 from sarmission.tracking_px4 import predict_track as predict_track_px4
 from sarmission.types import Aircraft, Firmware, LocalScenario, Mission
@@ -119,6 +127,9 @@ PX4_GUIDANCE_CANDIDATES = ((15.0, 0.5), (10.0, 0.5), (8.0, 0.32), (6.0, 0.32))
 DEFAULT_ZONE_BUFFER_M = 30.0
 # Room beyond the predicted shortfall when a path is planned around grown keep-outs.
 ROOM_SPARE_M = 20.0
+# The transit legs' radius over the one the predicted aircraft holds at the
+# roll limit (transit_turn_radius_m): a turn flown at the limit lags its arc.
+TRANSIT_RADIUS_MARGIN = 1.1
 
 
 @dataclass(frozen=True)
@@ -404,11 +415,34 @@ def _guidance(firmware: Firmware, period_s: float, accept: float, roll_deg: floa
     return L1Settings(period_s, wp_radius_m=accept, roll_limit_deg=roll_deg)
 
 
-def with_arcs(site: LocalScenario, factor: float, step_deg: float) -> LocalScenario:
-    """``site`` with its arcs planned at ``factor`` x r_min, ``step_deg`` per waypoint."""
+def transit_turn_radius_m(site: LocalScenario, roll_deg: float) -> float:
+    """The radius the predicted aircraft can hold at transit speed with the
+    roll limit ``roll_deg``: v^2 / (turn_efficiency g tan(roll)), with
+    TRANSIT_RADIUS_MARGIN for the lag of the bank behind its demand. A
+    faster leg needs a wider turn at the same bank: where the search speed
+    holds r_min and the transit speed does not, the search's candidates fly
+    their take-off, landing and sorties' legs at this radius instead of
+    widening every search turn to it."""
+    speed = site.scenario.aircraft.transit_speed_mps
+    if site.scenario.mission.firmware is Firmware.PX4:
+        efficiency = NPFGSettings().turn_efficiency
+    else:
+        efficiency = L1Settings().turn_efficiency
+    rate = efficiency * G_MPS2 * math.tan(math.radians(roll_deg))
+    return TRANSIT_RADIUS_MARGIN * speed**2 / rate
+
+
+def with_arcs(
+    site: LocalScenario, factor: float, step_deg: float, transit_radius_m: float | None = None
+) -> LocalScenario:
+    """``site`` with its arcs planned at ``factor`` x r_min, ``step_deg`` per
+    waypoint, and the legs at transit speed at ``transit_radius_m`` (None:
+    as the scenario sets them)."""
     mission = dataclasses.replace(
         site.scenario.mission, turn_radius_factor=factor, heading_step_deg=step_deg
     )
+    if transit_radius_m is not None:
+        mission = dataclasses.replace(mission, transit_turn_radius_m=transit_radius_m)
     scenario = dataclasses.replace(site.scenario, mission=mission)
     return dataclasses.replace(site, scenario=scenario)
 
@@ -459,8 +493,12 @@ def choose_tracking(
     own_arcs = (settings.turn_radius_factor, settings.heading_step_deg)
     worst_first = 0  # the mission that went furthest off (or was cut) in the last prediction
 
-    def built(factor: float, step: float, room_m: float):
-        tuned = with_arcs(site, factor, step)
+    # the search's candidates fly the legs at transit speed at a radius that
+    # speed holds (the scenario's own arcs keep what it sets)
+    transit_m = transit_turn_radius_m(site, roll)
+
+    def built(factor: float, step: float, room_m: float, transit: float | None = None):
+        tuned = with_arcs(site, factor, step, transit)
         try:
             built_path, items = build(tuned, room_m)
         except PlanningError:
@@ -468,14 +506,21 @@ def choose_tracking(
         return tuned, built_path, list(items)
 
     def candidates():
+        # (factor, step, built or None, the room it was built with, a retry with room)
         nonlocal room
-        yield settings.turn_radius_factor, settings.heading_step_deg, (site, path, missions)
+        yield (
+            settings.turn_radius_factor,
+            settings.heading_step_deg,
+            (site, path, missions),
+            0.0,
+            False,
+        )
         if best is None:
             # the plan itself passes too close: room beside the zones for the
             # track's excursion, on the scenario's own arcs first
             room = buffer - closest + ROOM_SPARE_M
             roomy = built(settings.turn_radius_factor, settings.heading_step_deg, room)
-            yield settings.turn_radius_factor, settings.heading_step_deg, roomy
+            yield settings.turn_radius_factor, settings.heading_step_deg, roomy, room, False
             if (
                 best is None
                 and settings.zone_buffer_m is None
@@ -490,18 +535,27 @@ def choose_tracking(
                     # the scenario's own arcs at this room were tried above:
                     # the same missions, the same predictions, nothing new
                     continue
-                yield factor, step, built(factor, step, room)
+                at = room
+                yield factor, step, built(factor, step, at, transit_m), at, False
+                while retries:
+                    yield retries.pop()
+
+    # candidates within the tolerance that pass a zone too close, rebuilt with
+    # room beside the zones for what they lack (once each)
+    retries: list = []
 
     # A candidate within both bounds that needs several sorties is kept while
     # the other heading steps of its radius are tried: one with fewer sorties
     # (coarser arcs, fewer items) saves whole transits out and home.
     split_pass = None  # (sorties, plan, site, path, missions)
-    for factor, step, candidate in candidates():
+    for factor, step, candidate, at_room, retried in candidates():
         if candidate is None:
             continue
         if split_pass is not None and factor != split_pass[1].turn_radius_factor:
             break
         tuned, built_path, items = candidate
+        passed = False
+        near_clearance = None  # the most clearance of a guidance within the tolerance
         if room > 0.0 and built_path is not path and (factor, step) == own_arcs:
             # the plan rebuilt with room beside the zones on the scenario's own
             # arcs: the autopilot's default guidance first, as for the plan
@@ -528,7 +582,9 @@ def choose_tracking(
                 continue
             check, clearance = got
             xtrack = check.crosstrack_max_m
-            plan = TrackingPlan(l1, factor, step, check, clearance, True, tolerance, buffer, room)
+            plan = TrackingPlan(
+                l1, factor, step, check, clearance, True, tolerance, buffer, at_room
+            )
             closest = max(closest, clearance)
             if clearance >= buffer:
                 if best is None or xtrack < best[0]:
@@ -538,9 +594,19 @@ def choose_tracking(
                         return plan, tuned, built_path, items
                     if split_pass is None or len(items) < split_pass[0]:
                         split_pass = (len(items), plan, tuned, built_path, items)
+                    passed = True
                     break  # within bounds: no other guidance for these arcs
+            elif xtrack <= tolerance:
+                near_clearance = max(clearance, near_clearance or -math.inf)
             if k == 0 and xtrack > 2.0 * tolerance:
                 break  # far off with the best guess: a wider radius, not other gains
+        if not passed and not retried and near_clearance is not None:
+            # on the track, but too close to a zone: these arcs again with room
+            # beside the zones for what the track lacks (and the next
+            # candidates with it too)
+            room = max(room, at_room + buffer - near_clearance + ROOM_SPARE_M)
+            transit = tuned.scenario.mission.transit_turn_radius_m
+            retries.append((factor, step, built(factor, step, room, transit), room, True))
     if split_pass is not None:
         _, plan, tuned, built_path, items = split_pass
         return plan, tuned, built_path, items

@@ -107,6 +107,11 @@ class MissionSettings:
     split: bool = False  # split an over-long mission instead of refusing it
     heading_step_deg: float = 40.0  # heading change per waypoint on arcs
     turn_radius_factor: float = 1.0  # >= 1: arcs planned at factor * r_min
+    # The flown radius of the legs at transit speed (take-off to the search,
+    # the search to the landing, a split mission's sorties out and home), when
+    # that speed needs wider turns than the search arcs' (sarmission.trackplan
+    # sets it); None: the same radius as the search arcs.
+    transit_turn_radius_m: float | None = None
     # ArduPilot: choose the arc radius, the waypoint step and the guidance
     # parameters so the predicted track keeps within track_tolerance_m of the
     # plan and zone_buffer_m beyond every zone's margin (sarmission.trackplan);

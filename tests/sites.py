@@ -32,3 +32,20 @@ def make_site(area: Polygon, airport, keep_outs=(), r_s_m: float = 40 * KM) -> L
 
 def km_box(x0, y0, x1, y1):
     return box(x0 * KM, y0 * KM, x1 * KM, y1 * KM)
+
+
+def turns_by_speed(site: LocalScenario, mission) -> tuple:
+    """Each interior waypoint's fillet radius (sarmission.path.corner_fillet_radii)
+    and whether both legs at it are flown at transit speed
+    (sarmission.trackplan.mission_legs)."""
+    import numpy as np
+
+    from sarmission.path import corner_fillet_radii
+    from sarmission.trackplan import mission_legs
+
+    xy, speeds = mission_legs(site, mission)
+    # DO_LAND_START repeats the approach fix: one point, one leg
+    keep = np.r_[True, np.hypot(*np.diff(xy, axis=0).T) > 1e-6]
+    xy, speeds = xy[keep], speeds[keep[1:]]
+    fast = speeds > site.scenario.aircraft.search_speed_mps + 1e-9
+    return corner_fillet_radii(xy), fast[:-1] & fast[1:]

@@ -576,3 +576,37 @@ def test_split_is_the_plain_bisection(max_items, endurance_s):
     plain = _plain_split(site, path)
     assert len(missions) >= 3
     assert [m.items for m in missions] == [m.items for m in plain]
+
+
+@pytest.mark.parametrize("method", ["square", "lanes"])
+def test_the_legs_at_transit_speed_turn_at_the_transit_radius(method):
+    # mission.transit_turn_radius_m (set by the tracking stage where the
+    # transit speed cannot hold the arcs' radius at the roll limit): the
+    # take-off to the search, the search to the landing and every sortie's
+    # way out and home turn no tighter than it; the search keeps its arcs
+    from pathlib import Path
+
+    from sites import turns_by_speed
+
+    from sarmission.pipeline import plan_site
+    from sarmission.scenario import load_scenario, localize
+    from sarmission.trackplan import with_arcs
+
+    scenario = load_scenario(Path(__file__).parent / "data" / "uav_two_zones.toml")
+    settings = dataclasses.replace(scenario.mission, max_items=300, split=True, tracking=False)
+    site = localize(dataclasses.replace(scenario, mission=settings))
+    r_min = site.scenario.aircraft.min_turn_radius_m
+    wide = with_arcs(site, 1.0, 20.0, transit_radius_m=2.0 * r_min)
+    narrow = with_arcs(site, 1.0, 20.0)
+    result = plan_site(wide, [method]).results[0]
+    assert len(result.missions) >= 2  # sorties out and home too
+    transit_turns = 0
+    for m in result.missions:
+        fillet, fast = turns_by_speed(wide, m)
+        assert fillet[fast].min() >= 0.999 * 2.0 * r_min, m.name
+        assert fillet[~fast].min() >= 0.999 * r_min, m.name
+        transit_turns += int((fast & (fillet < 1e6)).sum())
+    assert transit_turns > 0  # the transit legs do turn
+    # ... and on the arcs' radius alone they would turn tighter
+    tight = [turns_by_speed(narrow, m) for m in plan_site(narrow, [method]).results[0].missions]
+    assert min(f[fast].min() for f, fast in tight) < 1.5 * r_min

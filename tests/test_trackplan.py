@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from shapely.geometry import LineString, Point
+from sites import turns_by_speed
 
 from sarmission import pipeline
 from sarmission.errors import PlanningError
@@ -18,6 +19,7 @@ from sarmission.parameters import read_parm_values
 from sarmission.path import search_polyline
 from sarmission.pipeline import comparison_rows, plan_scenario, plan_site, write_plan_result
 from sarmission.scenario import load_scenario, localize, parse_scenario
+from sarmission.trackcheck import crosstrack_max_m
 from sarmission.tracking import L1Settings, predict_track
 from sarmission.tracking_px4 import NPFGSettings
 from sarmission.tracking_px4 import predict_track as predict_track_px4
@@ -31,6 +33,7 @@ from sarmission.trackplan import (
     predict_mission,
     scenario_tracking,
     track_tolerance_m,
+    transit_turn_radius_m,
     with_arcs,
     zone_buffer_m,
 )
@@ -233,9 +236,11 @@ def _exhaustive_choice(site, build):
     tried = [(default.predicted_xtrack_m, default.clearance_m, own, default.l1, missions)]
     arcs = [own] + [(f, s) for f in TURN_RADIUS_FACTORS if f >= own[0] for s in HEADING_STEPS_DEG]
     roll = guidance_roll_limit_deg(site)
-    for factor, step in arcs:
+    for n, (factor, step) in enumerate(arcs):
+        # the search's candidates fly their legs at transit speed at the radius it holds
+        transit = None if n == 0 else transit_turn_radius_m(site, roll)
         try:
-            _, items = build(with_arcs(site, factor, step), 0.0)
+            _, items = build(with_arcs(site, factor, step, transit), 0.0)
         except PlanningError:
             continue
         for k, (period, accept) in enumerate(GUIDANCE_CANDIDATES):
@@ -324,3 +329,68 @@ def test_a_split_within_bounds_gives_way_to_a_coarser_step_that_fits_one_sortie(
     assert r.tracking.within_bounds
     assert len(r.missions) == 1
     assert (r.tracking.turn_radius_factor, r.tracking.heading_step_deg) == (1.5, 20.0)
+
+
+UAV_TWO_ZONES = ROOT / "tests" / "data" / "uav_two_zones.toml"
+
+
+def test_a_turn_at_the_transit_radius_is_held_at_transit_speed_and_one_at_r_min_is_not():
+    # uav_two_zones: r_min 220 m flown at 20 m/s search and 25 m/s transit, the
+    # roll limit the bank of r_min at 25 m/s (16.2 deg); the model's aircraft
+    # turns at 0.7 of the coordinated rate, so at 25 m/s it holds ~313 m
+    site = localize(load_scenario(UAV_TWO_ZONES))
+    roll = guidance_roll_limit_deg(site)
+    aircraft = site.scenario.aircraft
+    radius = transit_turn_radius_m(site, roll)
+    assert radius > 1.3 * aircraft.min_turn_radius_m
+    l1 = L1Settings(8.0, wp_radius_m=30.0, roll_limit_deg=roll)
+
+    def off_m(r_m: float, speed: float) -> float:
+        # a straight, then a full circle of radius r_m in 15 degree steps, then a straight
+        a = np.radians(np.arange(0.0, 361.0, 15.0)) - np.pi / 2
+        circle = np.c_[r_m * np.cos(a), r_m * (1.0 + np.sin(a))]
+        xy = np.r_[[[-2000.0, 0.0]], circle, [[2000.0, 0.0]]]
+        return crosstrack_max_m(xy, predict_track(xy, speed, l1).xy)
+
+    assert off_m(radius, aircraft.transit_speed_mps) <= track_tolerance_m(site)
+    assert off_m(aircraft.min_turn_radius_m, aircraft.transit_speed_mps) > 2 * track_tolerance_m(
+        site
+    )
+    # at search speed r_min is held
+    assert off_m(aircraft.min_turn_radius_m, aircraft.search_speed_mps) <= track_tolerance_m(site)
+
+
+def test_the_search_flies_the_legs_at_transit_speed_wider_and_keeps_the_search_arcs_tight():
+    # uav_two_zones with lanes: the search's candidates fly take-off, landing
+    # and the transits at the radius the transit speed holds, so the search
+    # itself keeps r_min (the whole mission at 1.5 r_min before, 142 km, where
+    # the transits' r_min turns went 150 m off)
+    site = localize(load_scenario(UAV_TWO_ZONES))
+    r = plan_site(site, ["lanes"]).results[0]
+    t = r.tracking
+    assert t.within_bounds
+    assert t.turn_radius_factor == 1.0
+    transit = transit_turn_radius_m(site, guidance_roll_limit_deg(site))
+    flown_site = with_arcs(site, t.turn_radius_factor, t.heading_step_deg, transit)
+    for m in r.missions:
+        fillet, both = turns_by_speed(flown_site, m)
+        assert fillet[both].min() >= 0.999 * transit
+        assert fillet[~both].min() >= 0.999 * site.scenario.aircraft.min_turn_radius_m
+        _, check, clearance = predict_mission(site, m, t.l1)
+        assert check.crosstrack_max_m <= 25.0 and clearance >= 30.0
+    assert r.flown.length_m < 125_000
+
+
+def test_a_candidate_on_the_track_but_too_close_to_a_zone_is_built_again_with_room():
+    # expanding-square on uav_two_zones: its legs at 1.0 r_min, 15 degree
+    # steps are tracked within 25 m but pass a zone closer than the 30 m
+    # buffer; rebuilt with room beside the zones they keep both, where the
+    # search went on to 1.5 r_min before
+    site = localize(load_scenario(UAV_TWO_ZONES))
+    _, calls, r = _captured_build(site, "expanding-square")
+    k = calls.index((1.0, 15.0, 0.0))
+    factor, step, room = calls[k + 1]
+    assert (factor, step) == (1.0, 15.0) and room > 0.0
+    t = r.tracking
+    assert t.within_bounds and t.zone_room_m > 0.0
+    assert t.turn_radius_factor < 1.5

@@ -127,6 +127,8 @@ PX4_GUIDANCE_CANDIDATES = ((15.0, 0.5), (10.0, 0.5), (8.0, 0.32), (6.0, 0.32))
 DEFAULT_ZONE_BUFFER_M = 30.0
 # Room beyond the predicted shortfall when a path is planned around grown keep-outs.
 ROOM_SPARE_M = 20.0
+# The clearance a rebuild with room must gain for the search to go on adding room.
+ROOM_GAIN_M = 1.0
 # The transit legs' radius over the one the predicted aircraft holds at the
 # roll limit (transit_turn_radius_m): a turn flown at the limit lags its arc.
 TRANSIT_RADIUS_MARGIN = 1.1
@@ -506,21 +508,22 @@ def choose_tracking(
         return tuned, built_path, list(items)
 
     def candidates():
-        # (factor, step, built or None, the room it was built with, a retry with room)
+        # (factor, step, built or None, the room it was built with, and for a
+        # rebuild with room the room and clearance it had before)
         nonlocal room
         yield (
             settings.turn_radius_factor,
             settings.heading_step_deg,
             (site, path, missions),
             0.0,
-            False,
+            None,
         )
         if best is None:
             # the plan itself passes too close: room beside the zones for the
             # track's excursion, on the scenario's own arcs first
             room = buffer - closest + ROOM_SPARE_M
             roomy = built(settings.turn_radius_factor, settings.heading_step_deg, room)
-            yield settings.turn_radius_factor, settings.heading_step_deg, roomy, room, False
+            yield settings.turn_radius_factor, settings.heading_step_deg, roomy, room, None
             if (
                 best is None
                 and settings.zone_buffer_m is None
@@ -536,19 +539,21 @@ def choose_tracking(
                     # the same missions, the same predictions, nothing new
                     continue
                 at = room
-                yield factor, step, built(factor, step, at, transit_m), at, False
+                yield factor, step, built(factor, step, at, transit_m), at, None
                 while retries:
                     yield retries.pop()
 
     # candidates within the tolerance that pass a zone too close, rebuilt with
-    # room beside the zones for what they lack (once each)
+    # room beside the zones for what they lack (once each); given up once a
+    # rebuild gains no clearance (a cell route's lanes keep their cells)
     retries: list = []
+    room_helps = True
 
     # A candidate within both bounds that needs several sorties is kept while
     # the other heading steps of its radius are tried: one with fewer sorties
     # (coarser arcs, fewer items) saves whole transits out and home.
     split_pass = None  # (sorties, plan, site, path, missions)
-    for factor, step, candidate, at_room, retried in candidates():
+    for factor, step, candidate, at_room, before in candidates():
         if candidate is None:
             continue
         if split_pass is not None and factor != split_pass[1].turn_radius_factor:
@@ -556,6 +561,7 @@ def choose_tracking(
         tuned, built_path, items = candidate
         passed = False
         near_clearance = None  # the most clearance of a guidance within the tolerance
+        most_clearance = -math.inf  # of any guidance
         if room > 0.0 and built_path is not path and (factor, step) == own_arcs:
             # the plan rebuilt with room beside the zones on the scenario's own
             # arcs: the autopilot's default guidance first, as for the plan
@@ -586,6 +592,7 @@ def choose_tracking(
                 l1, factor, step, check, clearance, True, tolerance, buffer, at_room
             )
             closest = max(closest, clearance)
+            most_clearance = max(most_clearance, clearance)
             if clearance >= buffer:
                 if best is None or xtrack < best[0]:
                     best = (xtrack, plan, tuned, built_path, items)
@@ -600,13 +607,19 @@ def choose_tracking(
                 near_clearance = max(clearance, near_clearance or -math.inf)
             if k == 0 and xtrack > 2.0 * tolerance:
                 break  # far off with the best guess: a wider radius, not other gains
-        if not passed and not retried and near_clearance is not None:
+        if before is not None and not passed and most_clearance < before[1] + ROOM_GAIN_M:
+            # the room bought no clearance: no more rebuilds, and the next
+            # candidates at the room they had
+            room_helps, room = False, before[0]
+        elif room_helps and before is None and not passed and near_clearance is not None:
             # on the track, but too close to a zone: these arcs again with room
             # beside the zones for what the track lacks (and the next
             # candidates with it too)
+            was = room
             room = max(room, at_room + buffer - near_clearance + ROOM_SPARE_M)
             transit = tuned.scenario.mission.transit_turn_radius_m
-            retries.append((factor, step, built(factor, step, room, transit), room, True))
+            retry = built(factor, step, room, transit)
+            retries.append((factor, step, retry, room, (was, near_clearance)))
     if split_pass is not None:
         _, plan, tuned, built_path, items = split_pass
         return plan, tuned, built_path, items

@@ -33,10 +33,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file (see docs/scenario.md)")
     p.add_argument(
         "--method",
-        default="paper-dp",
-        help="planner: paper-dp (default), classic-dp, square, trapezoidal, lanes, optimised, "
-        "sweep (a path planner); "
-        "'all' or a comma-separated list compares several",
+        default="best",
+        help="planner: best (default: sweep and optimised, the lower flown J kept), paper-dp, "
+        "classic-dp, square, trapezoidal, lanes, optimised, sweep (a path planner), "
+        "the IAMSAR patterns; 'all' or a comma-separated list compares several",
     )
     p.add_argument(
         "--out", metavar="DIR", help="write the files here (one sub-folder per method when several)"

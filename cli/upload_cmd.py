@@ -51,8 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--method",
-        default="paper-dp",
-        help="planner for a scenario .toml (default paper-dp; with several, the best flown J is sent)",
+        default="best",
+        help="planner for a scenario .toml (default best: sweep and optimised, the lower flown J "
+        "sent; with several, the best flown J is sent)",
     )
     p.add_argument(
         "--set-params",
@@ -99,14 +100,14 @@ def _pick(path: Path, missions, part: int | None, method: str):
 
 
 def load_mission(
-    path: str, method: str = "paper-dp", part: int | None = None, *, allow_open_end: bool = False
+    path: str, method: str = "best", part: int | None = None, *, allow_open_end: bool = False
 ):
     """The Mission a MISSION argument names."""
     return load_mission_and_parameters(path, method, part, allow_open_end=allow_open_end)[0]
 
 
 def load_mission_and_parameters(
-    path: str, method: str = "paper-dp", part: int | None = None, *, allow_open_end: bool = False
+    path: str, method: str = "best", part: int | None = None, *, allow_open_end: bool = False
 ):
     """(Mission, FlightParameters) for a MISSION argument. For a mission file
     the parameters come from its items, with the roll limit from the .parm

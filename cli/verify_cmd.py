@@ -22,7 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("mission", metavar="MISSION", help=".plan, .waypoints or scenario .toml")
     p.add_argument("--connect", metavar="URL", default=DEFAULT_CONNECT_URL, help="MAVSDK URL")
     p.add_argument("--timeout", metavar="S", type=float, default=10.0, help="heartbeat wait, s")
-    p.add_argument("--method", default="paper-dp", help="planner for a scenario .toml")
+    p.add_argument(
+        "--method", default="best", help="planner for a scenario .toml (default best, as upload)"
+    )
     p.add_argument("--part", type=int, default=None, metavar="N", help="which split mission")
     p.set_defaults(func=run)
 

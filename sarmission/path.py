@@ -977,9 +977,23 @@ def airport_legs(
     to the approach fix, then the final to the airport (:mod:`sarmission.runway`).
     Shared by the path planners (lanes, pattern legs)."""
     fly_t = transit_radius_m(site, fly_r)
-    if fly_t > fly_r:  # the legs at transit speed turn wider than the search arcs
-        radius = plan_radius_m(fly_t, step)
-    rwy = build_runway(site, last.xy, fly_t, radius * step, air.segment_clear)
+    if fly_t > fly_r:
+        # the legs at transit speed turn wider than the search arcs where the
+        # zones leave room for it (no last resort at that radius: a leg it
+        # cannot fly directly is flown at the arcs' radius, as without it)
+        wide = plan_radius_m(fly_t, step)
+        rwy = build_runway(site, last.xy, fly_t, wide * step, air.segment_clear)
+        takeoff, landing = rwy.takeoff_poses(), rwy.landing_poses()
+        legs = []
+        for a, b in ((takeoff[-1], first), (last, landing[0])):
+            try:
+                legs.append(air.transit(a, b, wide, last_resort=False))
+            except PlanningError:
+                legs.append(air.transit(a, b, radius))
+        out = _lane_pieces(air, takeoff, wide) + legs[0]
+        home = legs[1] + _lane_pieces(air, landing, wide)
+        return out, home
+    rwy = build_runway(site, last.xy, fly_r, radius * step, air.segment_clear)
     takeoff, landing = rwy.takeoff_poses(), rwy.landing_poses()
     out = _lane_pieces(air, takeoff, radius) + air.transit(takeoff[-1], first, radius)
     home = air.transit(last, landing[0], radius) + _lane_pieces(air, landing, radius)

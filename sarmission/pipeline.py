@@ -110,6 +110,9 @@ class PlanResult:
     results: tuple[MethodResult, ...]
     flown_bound: float  # a lower bound on any plan's flown J (flown.flown_lower_bound)
     skipped: tuple[tuple[str, str], ...] = ()  # (method, why) that could not plan this site
+    # --method best: (method, flown J) of every planner compared, the kept one
+    # the only result
+    compared: tuple[tuple[str, float], ...] = ()
 
     def best(self) -> MethodResult:
         """The method whose written mission has the lowest flown J."""
@@ -127,16 +130,33 @@ class PlanResult:
         return list(seen)
 
 
+# ``--method best`` (the default of plan, upload and verify): our planners,
+# each through the whole pipeline, and the one whose written mission has the
+# lowest flown J kept (sweep is best on most of bench.bench_flown, optimised on
+# the rest; docs/sweep.md)
+BEST = "best"
+BEST_OF = ("sweep", "optimised")
+
+
 def resolve_methods(method: str) -> list[str]:
-    """``all`` or a comma-separated list -> planner names (checked by get_planner)."""
+    """``all``, ``best`` (:data:`BEST_OF`) or a comma-separated list ->
+    planner names (checked by get_planner)."""
     if method == "all":
         return planner_names()
+    if method.strip() == BEST:
+        return list(BEST_OF)
     names = [m.strip() for m in method.split(",") if m.strip()]
     if not names:
         raise ScenarioError(
             "--method",
             f"{method!r} names no method",
             f"give one of {', '.join(planner_names())}, a comma-separated list or 'all'",
+        )
+    if BEST in names:
+        raise ScenarioError(
+            "--method",
+            f"{BEST!r} stands alone in {method!r}",
+            f"use --method {BEST}, or list the planners to compare",
         )
     for name in names:
         get_planner(name)  # raises a ScenarioError naming --method
@@ -308,11 +328,20 @@ def _shared_stage(
 
 
 def plan_scenario(
-    scenario_path: str | Path, method: str = "paper-dp", hooks: StageHooks = NO_HOOKS
+    scenario_path: str | Path, method: str = BEST, hooks: StageHooks = NO_HOOKS
 ) -> PlanResult:
-    """Load, localise and plan a scenario file with one or more methods."""
+    """Load, localise and plan a scenario file with one or more methods
+    (``best``: :func:`keep_best` of :data:`BEST_OF`)."""
     site = localize(load_scenario(scenario_path))
-    return plan_site(site, resolve_methods(method), hooks)
+    plan = plan_site(site, resolve_methods(method), hooks)
+    return keep_best(plan) if method.strip() == BEST else plan
+
+
+def keep_best(plan: PlanResult) -> PlanResult:
+    """``plan`` with only its lowest flown J result, the others' flown J in
+    ``compared`` (``--method best``)."""
+    compared = tuple((r.method, r.flown.J) for r in plan.results)
+    return replace(plan, results=(plan.best(),), compared=compared)
 
 
 def comparison_rows(plan: PlanResult) -> list[dict]:
@@ -436,13 +465,18 @@ def format_table(rows: list[dict]) -> str:
 
 
 def format_bound(plan: PlanResult) -> str:
-    """The line under the table: the bound and how far the best plan is above it."""
+    """The line under the table: the bound and how far the best plan is above it
+    (with ``--method best``, which planners it was chosen from)."""
     best = plan.best()
     gap = best.flown.J / plan.flown_bound - 1.0 if plan.flown_bound > 0 else float("inf")
-    return (
+    line = (
         f"best flown J: {best.method} ({best.flown.J:.4f}); lower bound on flown J "
         f"{plan.flown_bound:.4f} (best is {100 * gap:.1f} % above it)"
     )
+    if plan.compared:
+        others = ", ".join(f"{m} {j:.4f}" for m, j in plan.compared if m != best.method)
+        line += f"\nmethod best: {best.method} kept" + (f" (flown J {others})" if others else "")
+    return line
 
 
 def _metrics_legend(r: MethodResult) -> dict[str, str]:

@@ -497,14 +497,22 @@ def choose_tracking(
 
     # the search's candidates fly the legs at transit speed at a radius that
     # speed holds (the scenario's own arcs keep what it sets)
-    transit_m = transit_turn_radius_m(site, roll)
+    # (where that radius leaves the take-off or landing no way past the zones,
+    # the candidates go back to flying them at their arcs' radius)
+    transit_m: float | None = transit_turn_radius_m(site, roll)
 
     def built(factor: float, step: float, room_m: float, transit: float | None = None):
+        nonlocal transit_m
         tuned = with_arcs(site, factor, step, transit)
         try:
             built_path, items = build(tuned, room_m)
         except PlanningError:
-            return None  # wider turns or keep-outs that no longer fit the area or the item limit
+            if transit is None:
+                return (
+                    None  # wider turns or keep-outs that no longer fit the area or the item limit
+                )
+            transit_m = None
+            return built(factor, step, room_m)
         return tuned, built_path, list(items)
 
     def candidates():
@@ -611,7 +619,13 @@ def choose_tracking(
             # the room bought no clearance: no more rebuilds, and the next
             # candidates at the room they had
             room_helps, room = False, before[0]
-        elif room_helps and before is None and not passed and near_clearance is not None:
+        elif (
+            room_helps
+            and before is None
+            and not passed
+            and near_clearance is not None
+            and (factor, step) != own_arcs  # the own arcs get their room above
+        ):
             # on the track, but too close to a zone: these arcs again with room
             # beside the zones for what the track lacks (and the next
             # candidates with it too)

@@ -319,3 +319,36 @@ def test_a_path_planner_row_has_no_grid_j_null_in_json_and_dash_in_the_table(cap
     row = next(line for line in out.splitlines() if line.startswith("sweep"))
     flown_j, grid_j = row.split()[1:3]
     assert float(flown_j) == pytest.approx(sweep["flown_J"], abs=1e-4) and grid_j == "-"
+
+
+def test_plan_by_default_writes_the_lower_flown_j_of_sweep_and_optimised(tmp_path, capsys):
+    # no --method: our two planners through the whole pipeline, the written
+    # mission with the lower flown J kept, one mission in --out, and the line
+    # under the table saying what it was chosen from
+    from sarmission.pipeline import plan_scenario
+
+    out_dir = tmp_path / "out"
+    code, out, err = run_cli(["plan", PAPER, "--out", out_dir], capsys)
+    assert code == 0, err
+    both = {r.method: r.flown.J for r in plan_scenario(PAPER, "sweep,optimised").results}
+    kept = min(both, key=both.get)
+    other = next(m for m in both if m != kept)
+    rows = [line.split() for line in out.splitlines() if line.split()[:1] in ([kept], [other])]
+    assert [r[0] for r in rows] == [kept]  # one row, the kept method's
+    assert float(rows[0][1]) == pytest.approx(both[kept], abs=5e-5)
+    assert f"method best: {kept} kept (flown J {other} {both[other]:.4f})" in out
+    assert (out_dir / "mission.plan").is_file() and not (out_dir / kept).exists()
+    from pymavlink import mavwp
+
+    loader = mavwp.MAVWPLoader()
+    assert loader.load(str(out_dir / "mission.waypoints")) > 0
+    assert json.loads((out_dir / "mission.plan").read_text())["fileType"] == "Plan"
+
+
+def test_best_with_other_methods_is_one_line_exit_2(capsys):
+    code, out, err = run_cli(["plan", NO_ZONES, "--method", "best,paper-dp"], capsys)
+    assert code == 2 and out == ""
+    assert err.strip().splitlines() == [
+        "sarmission: error: --method: 'best' stands alone in 'best,paper-dp'; "
+        "use --method best, or list the planners to compare"
+    ]

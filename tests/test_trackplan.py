@@ -394,3 +394,18 @@ def test_a_candidate_on_the_track_but_too_close_to_a_zone_is_built_again_with_ro
     t = r.tracking
     assert t.within_bounds and t.zone_room_m > 0.0
     assert t.turn_radius_factor < 1.5
+
+
+def test_room_that_buys_no_clearance_is_tried_once_and_not_carried_on():
+    # trapezoidal on uav_two_zones: its lanes run through their cells, so
+    # more room beside the zones moves only the turns; the one rebuild that
+    # gains nothing ends the rebuilding, and the candidates after it keep
+    # the room they had (each rebuild added room again before, four times)
+    site = localize(load_scenario(UAV_TWO_ZONES))
+    _, calls, r = _captured_build(site, "trapezoidal")
+    arcs = [(f, s) for f, s, _ in calls]
+    again = [a for k, a in enumerate(arcs) if a in arcs[:k]]
+    assert len(again) <= 1 + 1, calls  # the own arcs with room, and one rebuild
+    rooms = sorted({round(room, 6) for _, _, room in calls if room > 0})
+    assert len(rooms) <= 2, calls
+    assert r.tracking.within_bounds

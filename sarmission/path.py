@@ -939,10 +939,21 @@ def build_path(
     tick = hooks.loop("joins", len(stations) - 1)
     pull_max_m = site.scenario.aircraft.sensor_radius_m
     for i in range(len(stations) - 1):
-        r_i = radius_t if i in (0, len(stations) - 2) else radius
-        joins.append(
-            _join_with_room(air, roomy, stations, i, r_i, reach_m, far_m, joins, pull_max_m)
-        )
+        join = None
+        if radius_t > radius and i in (0, len(stations) - 2):
+            # the take-off's and the landing's joins at the transit radius where
+            # the zones leave room for it (as airport_legs), else at the arcs'
+            try:
+                join = _join_with_room(
+                    air, roomy, stations, i, radius_t, reach_m, far_m, joins, pull_max_m
+                )
+            except PlanningError:
+                pass
+        if join is None:
+            join = _join_with_room(
+                air, roomy, stations, i, radius, reach_m, far_m, joins, pull_max_m
+            )
+        joins.append(join)
         tick(1)
     out = _lane_pieces(air, stations[0], radius_t) + joins[0]
     home = joins[-1] + _lane_pieces(air, stations[-1], radius_t)
@@ -977,26 +988,23 @@ def airport_legs(
     to the approach fix, then the final to the airport (:mod:`sarmission.runway`).
     Shared by the path planners (lanes, pattern legs)."""
     fly_t = transit_radius_m(site, fly_r)
-    if fly_t > fly_r:
+    wide = plan_radius_m(fly_t, step) if fly_t > fly_r else radius
+    rwy = build_runway(site, last.xy, fly_t, wide * step, air.segment_clear)
+    takeoff, landing = rwy.takeoff_poses(), rwy.landing_poses()
+
+    def leg(a: Pose, b: Pose) -> list[Piece]:
         # the legs at transit speed turn wider than the search arcs where the
         # zones leave room for it (no last resort at that radius: a leg it
         # cannot fly directly is flown at the arcs' radius, as without it)
-        wide = plan_radius_m(fly_t, step)
-        rwy = build_runway(site, last.xy, fly_t, wide * step, air.segment_clear)
-        takeoff, landing = rwy.takeoff_poses(), rwy.landing_poses()
-        legs = []
-        for a, b in ((takeoff[-1], first), (last, landing[0])):
+        if wide > radius:
             try:
-                legs.append(air.transit(a, b, wide, last_resort=False))
+                return air.transit(a, b, wide, last_resort=False)
             except PlanningError:
-                legs.append(air.transit(a, b, radius))
-        out = _lane_pieces(air, takeoff, wide) + legs[0]
-        home = legs[1] + _lane_pieces(air, landing, wide)
-        return out, home
-    rwy = build_runway(site, last.xy, fly_r, radius * step, air.segment_clear)
-    takeoff, landing = rwy.takeoff_poses(), rwy.landing_poses()
-    out = _lane_pieces(air, takeoff, radius) + air.transit(takeoff[-1], first, radius)
-    home = air.transit(last, landing[0], radius) + _lane_pieces(air, landing, radius)
+                pass
+        return air.transit(a, b, radius)
+
+    out = _lane_pieces(air, takeoff, wide) + leg(takeoff[-1], first)
+    home = leg(last, landing[0]) + _lane_pieces(air, landing, wide)
     return out, home
 
 

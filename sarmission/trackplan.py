@@ -496,23 +496,16 @@ def choose_tracking(
     worst_first = 0  # the mission that went furthest off (or was cut) in the last prediction
 
     # the search's candidates fly the legs at transit speed at a radius that
-    # speed holds (the scenario's own arcs keep what it sets)
-    # (where that radius leaves the take-off or landing no way past the zones,
-    # the candidates go back to flying them at their arcs' radius)
-    transit_m: float | None = transit_turn_radius_m(site, roll)
+    # speed holds (the scenario's own arcs keep what it sets); the path stage
+    # flies a leg the zones leave no room for at it at the arcs' radius
+    transit_m = transit_turn_radius_m(site, roll)
 
     def built(factor: float, step: float, room_m: float, transit: float | None = None):
-        nonlocal transit_m
         tuned = with_arcs(site, factor, step, transit)
         try:
             built_path, items = build(tuned, room_m)
         except PlanningError:
-            if transit is None:
-                return (
-                    None  # wider turns or keep-outs that no longer fit the area or the item limit
-                )
-            transit_m = None
-            return built(factor, step, room_m)
+            return None  # wider turns or keep-outs that no longer fit the area or the item limit
         return tuned, built_path, list(items)
 
     def candidates():

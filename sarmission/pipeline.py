@@ -280,7 +280,9 @@ def _plan_method(
         ) -> tuple[PathPlan, list[Mission]]:
             if s is not site or room_m > 0:  # other arc settings or room (sarmission.trackplan)
                 with hooks.stage("planner", name):
-                    planned = planner.plan_path(with_zone_room(s, room_m), grid)
+                    planned = planner.plan_path(
+                        with_zone_room(s, room_m), grid, hint=path_plan.choice
+                    )
             with hooks.stage("mission", name):
                 return planned, build_missions(s, planned.path, leg=SortieLeg(s, room_m))
 

@@ -28,10 +28,18 @@ The rules follow ArduPlane 4.7-dev's source:
 No wind, constant speed per leg, level flight: what matters for the
 horizontal track in ArduPlane SITL's default plane model. Takes and returns
 local metres (x east, y north), headings in radians counter-clockwise from x.
+
+Each leg is stepped by a kernel compiled with numba (:func:`compiled`;
+cached on disk after the first run) writing into growing arrays
+(:class:`TrackBuffer`): the same arithmetic as the plain Python it is
+(``jit=False``), which the tests compare it with. On uav_sitl's and the bench
+case's missions the compiled flight was 4 - 14 times faster than the
+list-building loop it replaced, and point for point the same.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -72,12 +80,13 @@ class PredictedTrack:
 
 
 # Asked at each waypoint reached, with the leg about to be flown (from
-# waypoint ``leg`` to ``leg + 1``) and the track so far (xs, ys and the laid
-# stretches as (first index, count)): True ends the prediction there. The
+# waypoint ``leg`` to ``leg + 1``) and the track so far (its x, its y and,
+# per point, whether it was laid along a settled leg; numpy views that the
+# flight goes on writing past): True ends the prediction there. The
 # prediction is causal, so what it has laid is what the whole flight would
 # lay; a caller that only needs to know whether the track goes beyond some
 # bound stops once it has (sarmission.trackplan).
-StopCheck = Callable[[int, list[float], list[float], list[tuple[int, int]]], bool]
+StopCheck = Callable[[int, np.ndarray, np.ndarray, np.ndarray], bool]
 
 
 def _wrap(a: float) -> float:
@@ -93,6 +102,186 @@ SETTLED_ANGLE_RAD = 1e-4
 _SETTLED_MIN_STEPS = 8  # a shorter stretch is integrated as usual
 
 
+# What a leg's kernel returns as its status: the leg's waypoint was done;
+# the track buffers are full (grown, and the leg goes on from where it
+# stopped); the step budget ran out.
+REACHED, FULL, OUT_OF_STEPS = 0, 1, 2
+
+
+class TrackBuffer:
+    """The points of a stepped flight as it is written: x, y, |bank| and
+    whether the point was laid along a settled leg, in arrays grown by
+    doubling (the compiled leg kernels write into them)."""
+
+    def __init__(self, x: float, y: float, capacity: int) -> None:
+        capacity = max(int(capacity), 16)
+        self.xs = np.empty(capacity)
+        self.ys = np.empty(capacity)
+        self.banks = np.empty(capacity)
+        self.settled = np.zeros(capacity, np.bool_)
+        self.xs[0], self.ys[0], self.banks[0] = x, y, 0.0
+        self.n = 1
+
+    def grow(self) -> None:
+        size = 2 * len(self.xs)
+        for name in ("xs", "ys", "banks"):
+            old = getattr(self, name)
+            new = np.empty(size)
+            new[: self.n] = old[: self.n]
+            setattr(self, name, new)
+        settled = np.zeros(size, np.bool_)
+        settled[: self.n] = self.settled[: self.n]
+        self.settled = settled
+
+    def views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The track so far (x, y, settled), as :data:`StopCheck` gets it."""
+        return self.xs[: self.n], self.ys[: self.n], self.settled[: self.n]
+
+    def finished(self, reached: list[int], banks_deg: np.ndarray) -> PredictedTrack:
+        n = self.n
+        return PredictedTrack(
+            np.column_stack([self.xs[:n], self.ys[:n]]),
+            banks_deg,
+            tuple(reached),
+            self.settled[:n].copy(),
+        )
+
+
+def track_capacity(lengths: np.ndarray, step_m: float) -> int:
+    """A first size for the buffers of a flight over legs of ``lengths``."""
+    return int(1.25 * float(np.sum(lengths)) / step_m) + 4 * len(lengths) + 1024
+
+
+def compiled(kernel: Callable) -> Callable:
+    """``kernel`` compiled with numba (cached on disk beside the module), or
+    as it is when numba is absent or off (NUMBA_DISABLE_JIT=1): the same
+    arithmetic either way (tests/test_tracking.py compares the two)."""
+    return _compile(kernel)
+
+
+@functools.cache
+def _compile(kernel: Callable) -> Callable:
+    try:
+        from numba import njit
+    except ImportError:  # pragma: no cover - numba is a dependency
+        return kernel
+    return njit(cache=True, nogil=True)(kernel)
+
+
+def _l1_leg(
+    xs,
+    ys,
+    rolls,
+    settled,
+    n,
+    steps,
+    max_steps,
+    x,
+    y,
+    psi,
+    phi,
+    ax,
+    ay,
+    bx,
+    by,
+    ab_len,
+    v,
+    dt,
+    step_m,
+    l1,
+    accept,
+    last,
+    lat_gain,
+    lag_k,
+    rate_step,
+    roll_lim,
+    eff_g,
+    skip_settled,
+):
+    """One leg, A to B, of :func:`predict_track`: steps written from index
+    ``n`` of the buffers. Returns (n, steps, x, y, psi, phi, status), status
+    REACHED, FULL (``n`` is at the buffers' end; called again once they are
+    grown, the leg goes on exactly as if it had not stopped) or OUT_OF_STEPS.
+
+    Plain Python on floats, compiled by :func:`compiled`: the velocity of the
+    position update is kept for the next step, and the clamps are comparisons
+    (the same arithmetic, in the same order, as the loop it replaced)."""
+    pi = math.pi
+    two_pi = 2.0 * math.pi
+    half_pi = 0.5 * math.pi
+    cap = len(xs)
+    ux, uy = (bx - ax) / ab_len, (by - ay) / ab_len
+    bearing = math.atan2(by - ay, bx - ax)
+    # where a settled aircraft may be laid to: short of B's acceptance
+    settle_to = ab_len - (0.0 if last else accept) - 3.0 * step_m
+    behind_a = v * 3.0
+    vx, vy = v * math.cos(psi), v * math.sin(psi)
+    while steps < max_steps:
+        if n >= cap:
+            return n, steps, x, y, psi, phi, 1
+        # Cross track (left of track positive) and along track, from A.
+        rx, ry = x - ax, y - ay
+        xtrack = ux * ry - uy * rx
+        along = ux * rx + uy * ry
+        wp_a = math.hypot(rx, ry)
+        if wp_a > l1 and along / (wp_a if wp_a > 1.0 else 1.0) < -0.7071:
+            tx, ty = -rx / wp_a, -ry / wp_a
+            nu = math.atan2(vy * tx - vx * ty, vx * tx + vy * ty)
+        elif along > ab_len + behind_a:
+            bxr, byr = x - bx, y - by
+            dist = math.hypot(bxr, byr)
+            tx, ty = -bxr / dist, -byr / dist
+            nu = math.atan2(vy * tx - vx * ty, vx * tx + vy * ty)
+        else:
+            if (
+                skip_settled
+                and abs(xtrack) < SETTLED_XTRACK_M
+                and abs(phi) < SETTLED_ANGLE_RAD
+                and abs((psi - bearing + pi) % two_pi - pi) < SETTLED_ANGLE_RAD
+            ):
+                k = min(int((settle_to - along) // step_m), max_steps - steps)
+                if k >= _SETTLED_MIN_STEPS:
+                    if n + k > cap:
+                        return n, steps, x, y, psi, phi, 1
+                    for j in range(k):
+                        s = along + step_m * (j + 1)
+                        xs[n + j] = ax + s * ux - xtrack * uy
+                        ys[n + j] = ay + s * uy + xtrack * ux
+                        rolls[n + j] = abs(phi)
+                        settled[n + j] = True
+                    n += k
+                    x, y = xs[n - 1], ys[n - 1]
+                    steps += k
+                    continue
+            nu2 = math.atan2(vy * ux - vx * uy, vx * ux + vy * uy)
+            s1 = xtrack / l1
+            s1 = -0.7071 if s1 < -0.7071 else (0.7071 if s1 > 0.7071 else s1)
+            nu = math.asin(s1) + nu2
+        # The cross products above are ArduPilot's (north, east) ones written
+        # in (east, north): positive Nu banks right, i.e. clockwise here.
+        nu = -half_pi if nu < -half_pi else (half_pi if nu > half_pi else nu)
+        lat_acc = lat_gain * math.sin(nu)
+        demand = -math.atan(lat_acc / G_MPS2)  # counter-clockwise positive bank
+        demand = -roll_lim if demand < -roll_lim else (roll_lim if demand > roll_lim else demand)
+        dphi = (demand - phi) * lag_k
+        dphi = -rate_step if dphi < -rate_step else (rate_step if dphi > rate_step else dphi)
+        phi += dphi
+        psi = (psi + eff_g * math.tan(phi) / v * dt + pi) % two_pi - pi
+        vx, vy = v * math.cos(psi), v * math.sin(psi)
+        x += vx * dt
+        y += vy * dt
+        xs[n] = x
+        ys[n] = y
+        rolls[n] = abs(phi)
+        n += 1
+        steps += 1
+        to_b = math.hypot(x - bx, y - by)
+        past = ux * (x - bx) + uy * (y - by) >= 0.0
+        if (not last and to_b <= accept) or past:
+            return n, steps, x, y, psi, phi, 0
+    return n, steps, x, y, psi, phi, 2
+
+
 def predict_track(
     waypoints: np.ndarray,
     speeds_mps: np.ndarray | float,
@@ -102,6 +291,7 @@ def predict_track(
     max_steps: int = 2_000_000,
     skip_settled: bool = True,
     stop: StopCheck | None = None,
+    jit: bool = True,
 ) -> PredictedTrack:
     """Fly ``waypoints`` (local metres; the first is the start, the last the
     landing point) as ArduPlane's L1 guidance would. ``speeds_mps`` is one
@@ -118,7 +308,8 @@ def predict_track(
 
     ``stop`` (:data:`StopCheck`) may end the flight at a waypoint: the track
     returned is then the part flown so far, point for point the start of the
-    whole one."""
+    whole one. ``jit=False`` flies the legs in plain Python (the reference
+    the compiled kernel is tested against)."""
     wp = np.asarray(waypoints, float)
     n = len(wp)
     if n < 2:
@@ -135,134 +326,62 @@ def predict_track(
     rate_lim = math.radians(settings.roll_rate_dps)
     lag = settings.roll_tau_s
     eff_g = settings.turn_efficiency * G_MPS2
-    # The loop runs once per step of a long mission: math's functions bound
-    # to locals, the clamps as comparisons, and the velocity of the position
-    # update kept for the next step (the same arithmetic, in the same order).
-    sin, cos, tan, atan, atan2 = math.sin, math.cos, math.tan, math.atan, math.atan2
-    asin, hypot = math.asin, math.hypot
-    pi, two_pi, half_pi = math.pi, 2 * math.pi, math.pi / 2
-    xs, ys, rolls = [x], [y], [0.0]  # rolls: |bank| in radians, degrees at the end
-    append_x, append_y, append_roll = xs.append, ys.append, rolls.append
-    laid = []  # (first index, count) of each settled stretch
+    fly_leg = compiled(_l1_leg) if jit else _l1_leg
+    buf = TrackBuffer(x, y, track_capacity(lengths, step_m))  # banks: |bank| in radians
     reached = []
     steps = 0
     for leg in range(n - 1):
-        if steps >= max_steps or (stop is not None and leg and stop(leg, xs, ys, laid)):
+        if steps >= max_steps or (stop is not None and leg and stop(leg, *buf.views())):
             break
         ab_len = float(lengths[leg])
         if ab_len < 1e-6:
-            reached.append(len(xs) - 1)
+            reached.append(buf.n - 1)
             continue
         v = float(speeds[leg])
         dt = step_m / v
-        ax, ay = float(wp[leg, 0]), float(wp[leg, 1])
-        bx, by = float(wp[leg + 1, 0]), float(wp[leg + 1, 1])
-        ux, uy = (bx - ax) / ab_len, (by - ay) / ab_len
-        bearing = atan2(by - ay, bx - ax)
         l1 = max(settings.l1_m(v), 1e-3)
         # Acceptance distance for B: AP_L1_Control::turn_distance.
         if leg + 2 < n:
+            bearing = math.atan2(float(d[leg, 1]), float(d[leg, 0]))
             turn = abs(math.degrees(_wrap(float(bearings[leg + 1]) - bearing)))
         else:
             turn = 90.0
         accept = min(settings.wp_radius_m, l1) * min(turn, 90.0) / 90.0
-        last = leg == n - 2
-        lat_gain = k_l1 * v * v / l1
-        lag_k = min(1.0, dt / lag)
-        rate_step = rate_lim * dt
-        # where a settled aircraft may be laid to: short of B's acceptance
-        settle_to = ab_len - (0.0 if last else accept) - 3.0 * step_m
-        behind_a = v * 3.0
-        vx, vy = v * cos(psi), v * sin(psi)
-        while steps < max_steps:
-            # Cross track (left of track positive) and along track, from A.
-            rx, ry = x - ax, y - ay
-            xtrack = ux * ry - uy * rx
-            along = ux * rx + uy * ry
-            wp_a = hypot(rx, ry)
-            if wp_a > l1 and along / (wp_a if wp_a > 1.0 else 1.0) < -0.7071:
-                tx, ty = -rx / wp_a, -ry / wp_a
-                nu = atan2(vy * tx - vx * ty, vx * tx + vy * ty)
-            elif along > ab_len + behind_a:
-                bxr, byr = x - bx, y - by
-                dist = hypot(bxr, byr)
-                tx, ty = -bxr / dist, -byr / dist
-                nu = atan2(vy * tx - vx * ty, vx * tx + vy * ty)
-            else:
-                if (
-                    skip_settled
-                    and abs(xtrack) < SETTLED_XTRACK_M
-                    and abs(phi) < SETTLED_ANGLE_RAD
-                    and abs((psi - bearing + pi) % two_pi - pi) < SETTLED_ANGLE_RAD
-                ):
-                    k = min(int((settle_to - along) // step_m), max_steps - steps)
-                    if k >= _SETTLED_MIN_STEPS:
-                        lay_settled(xs, ys, laid, along, k, step_m, (ax, ay), (ux, uy), xtrack)
-                        rolls.extend([abs(phi)] * k)
-                        x, y = xs[-1], ys[-1]
-                        steps += k
-                        continue
-                nu2 = atan2(vy * ux - vx * uy, vx * ux + vy * uy)
-                s1 = xtrack / l1
-                s1 = -0.7071 if s1 < -0.7071 else (0.7071 if s1 > 0.7071 else s1)
-                nu = asin(s1) + nu2
-            # The cross products above are ArduPilot's (north, east) ones written
-            # in (east, north): positive Nu banks right, i.e. clockwise here.
-            nu = -half_pi if nu < -half_pi else (half_pi if nu > half_pi else nu)
-            lat_acc = lat_gain * sin(nu)
-            demand = -atan(lat_acc / G_MPS2)  # counter-clockwise positive bank
-            demand = (
-                -roll_lim if demand < -roll_lim else (roll_lim if demand > roll_lim else demand)
+        while True:
+            n_done, steps, x, y, psi, phi, status = fly_leg(
+                buf.xs,
+                buf.ys,
+                buf.banks,
+                buf.settled,
+                buf.n,
+                steps,
+                max_steps,
+                x,
+                y,
+                psi,
+                phi,
+                float(wp[leg, 0]),
+                float(wp[leg, 1]),
+                float(wp[leg + 1, 0]),
+                float(wp[leg + 1, 1]),
+                ab_len,
+                v,
+                dt,
+                step_m,
+                l1,
+                accept,
+                leg == n - 2,
+                k_l1 * v * v / l1,
+                min(1.0, dt / lag),
+                rate_lim * dt,
+                roll_lim,
+                eff_g,
+                skip_settled,
             )
-            dphi = (demand - phi) * lag_k
-            dphi = -rate_step if dphi < -rate_step else (rate_step if dphi > rate_step else dphi)
-            phi += dphi
-            psi = (psi + eff_g * tan(phi) / v * dt + pi) % two_pi - pi
-            vx, vy = v * cos(psi), v * sin(psi)
-            x += vx * dt
-            y += vy * dt
-            append_x(x)
-            append_y(y)
-            append_roll(abs(phi))
-            steps += 1
-            to_b = hypot(x - bx, y - by)
-            past = ux * (x - bx) + uy * (y - by) >= 0.0
-            if (not last and to_b <= accept) or past:
-                reached.append(len(xs) - 1)
+            buf.n = n_done
+            if status != FULL:
                 break
-    return finished_track(xs, ys, np.degrees(np.asarray(rolls)), reached, laid)
-
-
-def lay_settled(
-    xs: list[float],
-    ys: list[float],
-    laid: list[tuple[int, int]],
-    along_m: float,
-    k: int,
-    step_m: float,
-    a: tuple[float, float],
-    u: tuple[float, float],
-    xtrack_m: float,
-) -> None:
-    """Extend the track by ``k`` steps of a settled stretch: laid along the
-    leg from ``a`` (unit direction ``u``) at the cross-track it settled at,
-    from ``along_m``; recorded in ``laid`` as (first index, count)."""
-    (ax, ay), (ux, uy) = a, u
-    laid.append((len(xs), k))
-    s = along_m + step_m * np.arange(1, k + 1)
-    xs.extend((ax + s * ux - xtrack_m * uy).tolist())
-    ys.extend((ay + s * uy + xtrack_m * ux).tolist())
-
-
-def finished_track(
-    xs: list[float],
-    ys: list[float],
-    banks_deg: np.ndarray,
-    reached: list[int],
-    laid: list[tuple[int, int]],
-) -> PredictedTrack:
-    """The PredictedTrack of a stepped flight, its laid stretches marked settled."""
-    settled = np.zeros(len(xs), bool)
-    for first, k in laid:
-        settled[first : first + k] = True
-    return PredictedTrack(np.column_stack([xs, ys]), banks_deg, tuple(reached), settled)
+            buf.grow()
+        if status == REACHED:
+            reached.append(buf.n - 1)
+    return buf.finished(reached, np.degrees(buf.banks[: buf.n]))

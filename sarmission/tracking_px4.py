@@ -62,14 +62,15 @@ import numpy as np
 
 from sarmission.tracking import (
     _SETTLED_MIN_STEPS,
+    FULL,
     G_MPS2,
     SETTLED_ANGLE_RAD,
     SETTLED_XTRACK_M,
     PredictedTrack,
     StopCheck,
-    _wrap,
-    finished_track,
-    lay_settled,
+    TrackBuffer,
+    compiled,
+    track_capacity,
 )
 
 # PX4's defaults (fw_path_navigation_params.c, navigator_params.c,
@@ -147,9 +148,129 @@ class NPFGSettings:
         return max(0.25, speed_mps * STEP_S)
 
 
-def _unit(dx: float, dy: float) -> tuple[float, float]:
-    n = math.hypot(dx, dy)
-    return (dx / n, dy / n) if n > 1e-9 else (0.0, 0.0)
+def _npfg_leg(
+    xs,
+    ys,
+    banks,
+    settled,
+    n,
+    steps,
+    max_steps,
+    limit,
+    x,
+    y,
+    psi,
+    phi,
+    roll_sp,
+    ax,
+    ay,
+    bx,
+    by,
+    ab_len,
+    v,
+    dt,
+    step_m,
+    bound,
+    switch,
+    accept,
+    last,
+    after_takeoff,
+    lag_k,
+    rate_step,
+    slew_step,
+    p_gain,
+    roll_lim,
+    eff_g,
+    skip_settled,
+):
+    """One leg, A to B, of :func:`predict_track`, steps written from index
+    ``n`` of the buffers, at most up to ``limit`` steps (the leg's budget).
+    Returns (n, steps, x, y, psi, phi, roll_sp, status): status REACHED,
+    FULL (``n`` is at the buffers' end; called again once they are grown, the
+    leg goes on as if it had not stopped) or OUT_OF_STEPS (missed, or
+    ``max_steps``: the next leg from here). Plain Python on floats, compiled
+    by :func:`sarmission.tracking.compiled`."""
+    pi = math.pi
+    two_pi = 2.0 * math.pi
+    cap = len(xs)
+    ux, uy = (bx - ax) / ab_len, (by - ay) / ab_len
+    bearing = math.atan2(uy, ux)
+    settle_to = ab_len - (0.0 if last else accept) - 3.0 * step_m
+    while steps < limit:
+        if n >= cap:
+            return n, steps, x, y, psi, phi, roll_sp, 1
+        rx, ry = x - ax, y - ay
+        along = ux * rx + uy * ry
+        xtrack = ux * ry - uy * rx  # left of the leg positive
+        # the final (NAV_LAND) is always the line: control_auto_landing_straight
+        behind = not last and along < 0.0 and math.hypot(rx, ry) > switch
+        if after_takeoff or behind:
+            # navigateWaypoint: the bearing is the direction to the point
+            tx, ty = (bx, by) if after_takeoff else (ax, ay)
+            dx, dy = tx - x, ty - y
+            norm = math.hypot(dx, dy)
+            bear_x, bear_y = (dx / norm, dy / norm) if norm > 1e-9 else (0.0, 0.0)
+        elif along > ab_len and not last:
+            dx, dy = bx - x, by - y  # past B: straight back to it
+            norm = math.hypot(dx, dy)
+            bear_x, bear_y = (dx / norm, dy / norm) if norm > 1e-9 else (0.0, 0.0)
+        else:
+            if (
+                skip_settled
+                and abs(xtrack) < SETTLED_XTRACK_M
+                and abs(phi) < SETTLED_ANGLE_RAD
+                and abs(roll_sp) < SETTLED_ANGLE_RAD
+                and abs((psi - bearing + pi) % two_pi - pi) < SETTLED_ANGLE_RAD
+            ):
+                k = min(int((settle_to - along) // step_m), max_steps - steps)
+                if k >= _SETTLED_MIN_STEPS:
+                    if n + k > cap:
+                        return n, steps, x, y, psi, phi, roll_sp, 1
+                    for j in range(k):
+                        s = along + step_m * (j + 1)
+                        xs[n + j] = ax + s * ux - xtrack * uy
+                        ys[n + j] = ay + s * uy + xtrack * ux
+                        banks[n + j] = abs(phi)
+                        settled[n + j] = True
+                    n += k
+                    x, y = xs[n - 1], ys[n - 1]
+                    steps += k
+                    continue
+            # navigateLine + NPFG::guideToPath: look-ahead from the track error
+            nte = min(1.0, abs(xtrack) / bound)
+            look = 0.5 * pi * (nte - 1.0) ** 2
+            side = -1.0 if xtrack > 0.0 else 1.0  # towards the line: right when left of it
+            nx, ny = -uy * side, ux * side
+            c, s_ = math.cos(look), math.sin(look)
+            bear_x, bear_y = c * nx + s_ * ux, c * ny + s_ * uy
+        # NPFG::lateralAccel, counter-clockwise positive
+        hx, hy = math.cos(psi), math.sin(psi)
+        cross = hx * bear_y - hy * bear_x
+        if hx * bear_x + hy * bear_y < 0.0:
+            lat_acc = p_gain * v * (-1.0 if cross < 0.0 else 1.0)
+        else:
+            lat_acc = p_gain * v * cross
+        demand = max(-roll_lim, min(roll_lim, math.atan(lat_acc / G_MPS2)))
+        roll_sp = max(roll_sp - slew_step, min(roll_sp + slew_step, demand))
+        dphi = (roll_sp - phi) * lag_k
+        phi_next = phi + max(-rate_step, min(rate_step, dphi))
+        # trapezoidal turn rate and the mid-step heading: second order in the step
+        dpsi = eff_g * 0.5 * (math.tan(phi) + math.tan(phi_next)) / v * dt
+        phi = phi_next
+        x += v * math.cos(psi + 0.5 * dpsi) * dt
+        y += v * math.sin(psi + 0.5 * dpsi) * dt
+        psi = (psi + dpsi + pi) % two_pi - pi
+        xs[n] = x
+        ys[n] = y
+        banks[n] = abs(phi)
+        n += 1
+        steps += 1
+        if last:
+            if ux * (x - bx) + uy * (y - by) >= 0.0:
+                return n, steps, x, y, psi, phi, roll_sp, 0
+        elif math.hypot(x - bx, y - by) <= accept:
+            return n, steps, x, y, psi, phi, roll_sp, 0
+    return n, steps, x, y, psi, phi, roll_sp, 2
 
 
 def predict_track(
@@ -161,14 +282,15 @@ def predict_track(
     max_steps: int = 2_000_000,
     skip_settled: bool = True,
     stop: StopCheck | None = None,
+    jit: bool = True,
 ) -> PredictedTrack:
     """Fly ``waypoints`` (local metres; the first is the take-off point, the
     last the landing point) as PX4's NPFG guidance would. ``speeds_mps`` is
     one speed or one per leg. The aircraft starts at the first waypoint on
     ``start_heading_rad`` (default: along the first leg) and stops when it
     passes the last one. One track point per ``step_m`` of flight (default
-    :meth:`NPFGSettings.step_m` at the slowest speed); ``skip_settled`` and
-    ``stop`` as in :func:`sarmission.tracking.predict_track`."""
+    :meth:`NPFGSettings.step_m` at the slowest speed); ``skip_settled``,
+    ``stop`` and ``jit`` as in :func:`sarmission.tracking.predict_track`."""
     wp = np.asarray(waypoints, float)
     n = len(wp)
     if n < 2:
@@ -187,100 +309,66 @@ def predict_track(
     period = settings.adapted_period_s()
     p_gain = 4.0 * math.pi * settings.damping / period
     eff_g = settings.turn_efficiency * G_MPS2
-    xs, ys, banks = [x], [y], [0.0]
-    laid = []  # (first index, count) of each settled stretch
+    fly_leg = compiled(_npfg_leg) if jit else _npfg_leg
+    buf = TrackBuffer(x, y, track_capacity(lengths, step_m))  # banks: |bank| in radians
     reached = []
     steps = 0
     for leg in range(n - 1):
-        if steps >= max_steps or (stop is not None and leg and stop(leg, xs, ys, laid)):
+        if steps >= max_steps or (stop is not None and leg and stop(leg, *buf.views())):
             break
         ab_len = float(lengths[leg])
         if ab_len < 1e-6:
-            reached.append(len(xs) - 1)
+            reached.append(buf.n - 1)
             continue
         v = float(speeds[leg])
         dt = step_m / v
-        ax, ay = float(wp[leg, 0]), float(wp[leg, 1])
-        bx, by = float(wp[leg + 1, 0]), float(wp[leg + 1, 1])
-        ux, uy = (bx - ax) / ab_len, (by - ay) / ab_len
-        bearing = math.atan2(uy, ux)
         bound = settings.track_error_bound_m(v)
-        switch = settings.switch_distance_m(v)
-        accept = settings.acceptance_m(v)
-        last = leg == n - 2
-        after_takeoff = leg == 0  # previous setpoint is the take-off: straight at B
-        lag_k = 1.0 - math.exp(-dt / settings.roll_tc_s)  # the first-order lag over a step
-        rate_step = math.radians(settings.roll_rate_dps) * dt
-        slew_step = (
-            math.radians(settings.roll_slew_dps) * dt if settings.roll_slew_dps > 0 else math.inf
-        )
-        settle_to = ab_len - (0.0 if last else accept) - 3.0 * step_m
         # PX4 keeps turning back to a waypoint it missed; the model gives up
         # after the leg plus two full turns at the bank limit (MISSED_TURNS)
         turn_r = v * v / (eff_g * math.tan(roll_lim)) if roll_lim > 0 else math.inf
         budget = steps + int((ab_len + bound + MISSED_TURNS * 2 * math.pi * turn_r) / step_m) + 1
-        while steps < min(max_steps, budget):
-            rx, ry = x - ax, y - ay
-            along = ux * rx + uy * ry
-            xtrack = ux * ry - uy * rx  # left of the leg positive
-            # the final (NAV_LAND) is always the line: control_auto_landing_straight
-            behind = not last and along < 0.0 and math.hypot(rx, ry) > switch
-            if after_takeoff or behind:
-                # navigateWaypoint: the bearing is the direction to the point
-                tx, ty = (bx, by) if after_takeoff else (ax, ay)
-                bear_x, bear_y = _unit(tx - x, ty - y)
-            elif along > ab_len and not last:
-                bear_x, bear_y = _unit(bx - x, by - y)  # past B: straight back to it
-            else:
-                if (
-                    skip_settled
-                    and abs(xtrack) < SETTLED_XTRACK_M
-                    and abs(phi) < SETTLED_ANGLE_RAD
-                    and abs(roll_sp) < SETTLED_ANGLE_RAD
-                    and abs(_wrap(psi - bearing)) < SETTLED_ANGLE_RAD
-                ):
-                    k = min(int((settle_to - along) // step_m), max_steps - steps)
-                    if k >= _SETTLED_MIN_STEPS:
-                        lay_settled(xs, ys, laid, along, k, step_m, (ax, ay), (ux, uy), xtrack)
-                        banks.extend([math.degrees(abs(phi))] * k)
-                        x, y = xs[-1], ys[-1]
-                        steps += k
-                        continue
-                # navigateLine + NPFG::guideToPath: look-ahead from the track error
-                nte = min(1.0, abs(xtrack) / bound)
-                look = 0.5 * math.pi * (nte - 1.0) ** 2
-                side = -1.0 if xtrack > 0.0 else 1.0  # towards the line: right when left of it
-                nx, ny = -uy * side, ux * side
-                c, s_ = math.cos(look), math.sin(look)
-                bear_x, bear_y = c * nx + s_ * ux, c * ny + s_ * uy
-            # NPFG::lateralAccel, counter-clockwise positive
-            hx, hy = math.cos(psi), math.sin(psi)
-            cross = hx * bear_y - hy * bear_x
-            if hx * bear_x + hy * bear_y < 0.0:
-                lat_acc = p_gain * v * (-1.0 if cross < 0.0 else 1.0)
-            else:
-                lat_acc = p_gain * v * cross
-            demand = max(-roll_lim, min(roll_lim, math.atan(lat_acc / G_MPS2)))
-            roll_sp = max(roll_sp - slew_step, min(roll_sp + slew_step, demand))
-            dphi = (roll_sp - phi) * lag_k
-            phi_next = phi + max(-rate_step, min(rate_step, dphi))
-            # trapezoidal turn rate and the mid-step heading: second order in the step
-            dpsi = eff_g * 0.5 * (math.tan(phi) + math.tan(phi_next)) / v * dt
-            phi = phi_next
-            x += v * math.cos(psi + 0.5 * dpsi) * dt
-            y += v * math.sin(psi + 0.5 * dpsi) * dt
-            psi = _wrap(psi + dpsi)
-            xs.append(x)
-            ys.append(y)
-            banks.append(math.degrees(abs(phi)))
-            steps += 1
-            if last:
-                if ux * (x - bx) + uy * (y - by) >= 0.0:
-                    reached.append(len(xs) - 1)
-                    break
-            elif math.hypot(x - bx, y - by) <= accept:
-                reached.append(len(xs) - 1)
+        while True:
+            n_done, steps, x, y, psi, phi, roll_sp, status = fly_leg(
+                buf.xs,
+                buf.ys,
+                buf.banks,
+                buf.settled,
+                buf.n,
+                steps,
+                max_steps,
+                min(max_steps, budget),
+                x,
+                y,
+                psi,
+                phi,
+                roll_sp,
+                float(wp[leg, 0]),
+                float(wp[leg, 1]),
+                float(wp[leg + 1, 0]),
+                float(wp[leg + 1, 1]),
+                ab_len,
+                v,
+                dt,
+                step_m,
+                bound,
+                settings.switch_distance_m(v),
+                settings.acceptance_m(v),
+                leg == n - 2,
+                leg == 0,  # previous setpoint is the take-off: straight at B
+                1.0 - math.exp(-dt / settings.roll_tc_s),  # the first-order lag over a step
+                math.radians(settings.roll_rate_dps) * dt,
+                math.radians(settings.roll_slew_dps) * dt
+                if settings.roll_slew_dps > 0
+                else math.inf,
+                p_gain,
+                roll_lim,
+                eff_g,
+                skip_settled,
+            )
+            buf.n = n_done
+            if status != FULL:
                 break
-        else:
-            reached.append(len(xs) - 1)  # missed (or max_steps): the next leg from here
-    return finished_track(xs, ys, np.asarray(banks), reached, laid)
+            buf.grow()
+        # reached, or missed (or max_steps): the next leg from here
+        reached.append(buf.n - 1)
+    return buf.finished(reached, np.degrees(buf.banks[: buf.n]))

@@ -38,7 +38,10 @@ passes a zone too close, the path is rebuilt with room beside the zones
 (``build(site, room_m)``: turns planned around grown keep-outs, lane ends
 pulled back for them), on the scenario's own arcs first and with the
 autopilot's default guidance first, so that a plan that then keeps both
-bounds sets no guidance either. Building the missions
+bounds sets no guidance either; the own arcs are not rebuilt when every
+guidance tried on them went beyond twice the tolerance (arcs the aircraft
+cannot follow wherever the zones are: the room goes to the candidates
+after them). Building the missions
 for a radius is the caller's (the pipeline's): :func:`choose_tracking` takes
 a function from a scenario to its missions, so this module never calls the
 path stage itself.
@@ -49,6 +52,9 @@ predicting every candidate to the end would:
 
 - the scenario's own arcs, when they are also one of the search's (a
   ``heading_step_deg`` of 15 or 20), are not built and predicted a second time;
+- once a candidate that needs several sorties keeps both bounds, only the
+  other heading steps of its radius are built, nothing wider (a wider radius
+  could not be chosen over it);
 - once a candidate clears the zones (the best so far), a later one can only
   be chosen with a smaller cross-track or one within the tolerance. Its
   missions are flown starting with the one that went furthest off (or was
@@ -307,21 +313,15 @@ class _CrosstrackWatch:
         self.planned = planned
         self.cut = cut
         self.done = 0  # track points looked at
-        self.laid_seen = 0  # settled stretches accounted for
         self.leg = 0  # the first leg not yet looked at
         self.stopped = cut(so_far_m)
 
-    def __call__(
-        self, leg: int, xs: list[float], ys: list[float], laid: list[tuple[int, int]]
-    ) -> bool:
+    def __call__(self, leg: int, xs: np.ndarray, ys: np.ndarray, settled: np.ndarray) -> bool:
         n = len(xs)
         if self.stopped or n - self.done < _WATCH_POINTS:
             return self.stopped
         # settled points count as on the plan, as check_track counts them
-        on_plan = np.zeros(n - self.done, bool)
-        for first, k in laid[self.laid_seen :]:
-            on_plan[first - self.done : first - self.done + k] = True
-        self.laid_seen = len(laid)
+        on_plan = settled[self.done : n]
         pts = np.column_stack([xs[self.done : n], ys[self.done : n]])[~on_plan]
         self.done = n
         lo, hi = max(self.leg - 1, 0), min(leg, len(self.planned) - 2)
@@ -494,6 +494,7 @@ def choose_tracking(
     room = 0.0
     own_arcs = (settings.turn_radius_factor, settings.heading_step_deg)
     worst_first = 0  # the mission that went furthest off (or was cut) in the last prediction
+    own_off_m = own.predicted_xtrack_m  # the least cross-track of any guidance on the own missions
 
     # the search's candidates fly the legs at transit speed at a radius that
     # speed holds (the scenario's own arcs keep what it sets); the path stage
@@ -521,19 +522,25 @@ def choose_tracking(
         )
         if best is None:
             # the plan itself passes too close: room beside the zones for the
-            # track's excursion, on the scenario's own arcs first
+            # track's excursion, on the scenario's own arcs first, unless every
+            # guidance tried on them went beyond twice the tolerance (arcs the
+            # aircraft cannot follow, wherever the zones are: the room is for
+            # the candidates after them)
             room = buffer - closest + ROOM_SPARE_M
-            roomy = built(settings.turn_radius_factor, settings.heading_step_deg, room)
-            yield settings.turn_radius_factor, settings.heading_step_deg, roomy, room, None
-            if (
-                best is None
-                and settings.zone_buffer_m is None
-                and (roomy is None or _plan_clearance_m(site, roomy[2]) < buffer)
-            ):
-                return  # the plan itself passes too close: no guidance keeps the buffer
+            if own_off_m <= 2.0 * tolerance:
+                roomy = built(settings.turn_radius_factor, settings.heading_step_deg, room)
+                yield settings.turn_radius_factor, settings.heading_step_deg, roomy, room, None
+                if (
+                    best is None
+                    and settings.zone_buffer_m is None
+                    and (roomy is None or _plan_clearance_m(site, roomy[2]) < buffer)
+                ):
+                    return  # the plan itself passes too close: no guidance keeps the buffer
         for factor in TURN_RADIUS_FACTORS:
             if factor < settings.turn_radius_factor:
                 continue
+            if split_pass is not None and factor != split_pass[1].turn_radius_factor:
+                return  # a split pass at a smaller radius is kept: nothing wider is built
             for step in HEADING_STEPS_DEG:
                 if (factor, step) == own_arcs:
                     # the scenario's own arcs at this room were tried above:
@@ -594,6 +601,8 @@ def choose_tracking(
             )
             closest = max(closest, clearance)
             most_clearance = max(most_clearance, clearance)
+            if built_path is path:
+                own_off_m = min(own_off_m, xtrack)
             if clearance >= buffer:
                 if best is None or xtrack < best[0]:
                     best = (xtrack, plan, tuned, built_path, items)

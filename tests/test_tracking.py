@@ -1,6 +1,7 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString
@@ -120,3 +121,56 @@ def test_laying_settled_stretches_along_the_leg_keeps_the_integrated_track(
     assert abs(xt_fast.max() - xt_full.max()) <= 0.1 + loops
     assert abs(np.percentile(xt_fast, 95) - np.percentile(xt_full, 95)) <= 0.5 + loops
     assert abs(fast.bank_deg.max() - full.bank_deg.max()) <= 0.5
+
+
+def _mission_waypoints(firmware: str):
+    """uav_sitl's lanes mission as the tracking search flies it: its positioned
+    items in local metres and the speed of each leg."""
+    from pathlib import Path
+
+    import tomllib
+
+    from sarmission.pipeline import plan_site
+    from sarmission.scenario import localize, parse_scenario
+    from sarmission.trackplan import mission_legs
+
+    examples = Path(__file__).resolve().parent.parent / "examples"
+    text = (examples / "uav_sitl.toml").read_text()
+    if firmware == "px4":
+        text = text.replace('firmware = "ardupilot"', 'firmware = "px4"')
+    site = localize(parse_scenario(tomllib.loads(text), examples, default_name="t"))
+    mission = plan_site(site, ["lanes"]).results[0].missions[0]
+    xy, speeds = mission_legs(site, mission)
+    return xy, np.maximum(speeds, 1.0)
+
+
+@pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
+@pytest.mark.parametrize("skip_settled", [True, False])
+def test_the_compiled_flight_is_the_plain_python_one_point_for_point(
+    firmware, skip_settled, monkeypatch
+):
+    from sarmission import tracking, tracking_px4
+
+    xy, speeds = _mission_waypoints(firmware)
+    if firmware == "px4":
+        predict = tracking_px4.predict_track
+        settings_ = tracking_px4.NPFGSettings(10.0, switch_distance_multiplier=0.5)
+    else:
+        predict = tracking.predict_track
+        settings_ = L1Settings(8.0, wp_radius_m=30.0, roll_limit_deg=14.8)
+    plain = predict(xy, speeds, settings_, skip_settled=skip_settled, jit=False)
+    fast = predict(xy, speeds, settings_, skip_settled=skip_settled)
+    # buffers far too small: grown many times, in turns and in laid stretches
+    monkeypatch.setattr(
+        tracking_px4 if firmware == "px4" else tracking, "track_capacity", lambda *_: 16
+    )
+    grown = predict(xy, speeds, settings_, skip_settled=skip_settled)
+    assert len(plain.xy) > 5_000 and len(plain.reached) == len(xy) - 1
+    for other in (fast, grown):
+        # the same arithmetic; the compiled maths library may round a bank a
+        # unit in the last place differently (seen on PX4's: 4e-15 degrees)
+        np.testing.assert_allclose(other.xy, plain.xy, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(other.bank_deg, plain.bank_deg, rtol=0, atol=1e-9)
+        assert np.array_equal(other.settled, plain.settled)
+        assert other.reached == plain.reached
+    assert plain.settled.any() == skip_settled

@@ -306,7 +306,7 @@ def test_a_prediction_stopped_at_a_waypoint_is_the_start_of_the_whole_one(firmwa
     whole = predict(xy, np.maximum(speeds, 1.0), l1)
     asked = []
 
-    def stop(leg, xs, ys, laid):
+    def stop(leg, xs, ys, settled):
         asked.append(len(xs))
         assert leg == len(asked)  # asked as each waypoint is reached
         return len(asked) == 12

@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import gc
 import math
+import multiprocessing
+import os
+import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -219,14 +222,14 @@ def _plan_site(site: LocalScenario, methods: list[str], hooks: StageHooks) -> Pl
     poc = cell_poc(site, grid)
     results = []
     skipped: list[tuple[str, str]] = []
-    for name in methods:
-        try:
-            results.append(_plan_method(site, grid, name, poc, hooks))
-        except PlanningError as exc:
+    for name, got in _each_method(site, grid, methods, poc, hooks):
+        if isinstance(got, PlanningError):
             if len(methods) == 1:
-                raise
+                raise got
             # One method that cannot fly this scenario does not sink the comparison.
-            skipped.append((name, str(exc)))
+            skipped.append((name, str(got)))
+        else:
+            results.append(got)
     if not results:
         name, reason = skipped[0]
         raise PlanningError(f"no method could plan this scenario ({name}: {reason})", "")
@@ -237,6 +240,85 @@ def _plan_site(site: LocalScenario, methods: list[str], hooks: StageHooks) -> Pl
         flown_bound=flown_lower_bound(site),
         skipped=tuple(skipped),
     )
+
+
+JOBS_ENV = "SARMISSION_JOBS"  # processes the methods of one plan may run in (1: one after another)
+
+
+def method_jobs(n_methods: int, hooks: StageHooks = NO_HOOKS) -> int:
+    """How many processes the methods of one plan run in: one per method, up
+    to the CPUs this process may use, or ``SARMISSION_JOBS``. One (in this
+    process, one after another) for a single method, for hooks that measure
+    this process's stages (:class:`sarmission.stages.StageLog`: the bench),
+    and where processes cannot be forked."""
+    if n_methods < 2 or hooks.one_process or sys.platform != "linux":
+        return 1
+    asked = os.environ.get(JOBS_ENV, "").strip()
+    if asked:
+        try:
+            jobs = int(asked)
+        except ValueError:
+            raise ScenarioError(
+                JOBS_ENV, f"{asked!r} is not a whole number", "set it to 1 or more, or unset it"
+            ) from None
+        if jobs < 1:
+            raise ScenarioError(JOBS_ENV, f"{jobs} is below 1", "set it to 1 or more, or unset it")
+    else:
+        jobs = len(os.sched_getaffinity(0))
+    return max(1, min(n_methods, jobs))
+
+
+# What the forked method processes plan: (site, grid, poc), set just before
+# the pool forks, so nothing of it is pickled on the way in.
+_FORKED: tuple | None = None
+
+
+def _forked_method(name: str):
+    """One method in a forked process: its MethodResult, or the error's kind
+    and arguments (an exception with arguments of its own does not unpickle)."""
+    site, grid, poc = _FORKED
+    with _fewer_collections():
+        try:
+            return _plan_method(site, grid, name, poc, NO_HOOKS)
+        except PlanningError as exc:
+            return ("planning", exc.cause, exc.fix)
+        except ScenarioError as exc:
+            return ("scenario", exc.field, exc.problem, exc.fix)
+
+
+def _each_method(site: LocalScenario, grid: Grid, methods: list[str], poc, hooks: StageHooks):
+    """(name, MethodResult or PlanningError) of each method, in order. With
+    several methods and CPUs they run in forked processes at once (each the
+    same computation as alone: the search budgets are CPU time, not wall
+    time), the hooks' stages shown as one "planning ..." stage counting them."""
+    jobs = method_jobs(len(methods), hooks)
+    if jobs == 1:
+        for name in methods:
+            try:
+                yield name, _plan_method(site, grid, name, poc, hooks)
+            except PlanningError as exc:
+                yield name, exc
+        return
+    global _FORKED
+    from concurrent.futures import ProcessPoolExecutor
+
+    _FORKED = (site, grid, poc)
+    try:
+        context = multiprocessing.get_context("fork")
+        with (
+            hooks.stage(f"planning {', '.join(methods)}", total=len(methods)) as tick,
+            ProcessPoolExecutor(jobs, mp_context=context) as pool,
+        ):
+            futures = [pool.submit(_forked_method, name) for name in methods]
+            for f in futures:
+                f.add_done_callback(lambda _f: tick(1))
+            got = [f.result() for f in futures]
+    finally:
+        _FORKED = None
+    for name, r in zip(methods, got, strict=True):
+        if isinstance(r, tuple) and r[0] == "scenario":
+            raise ScenarioError(*r[1:])
+        yield name, PlanningError(*r[1:]) if isinstance(r, tuple) else r
 
 
 def _plan_method(
@@ -280,9 +362,7 @@ def _plan_method(
         ) -> tuple[PathPlan, list[Mission]]:
             if s is not site or room_m > 0:  # other arc settings or room (sarmission.trackplan)
                 with hooks.stage("planner", name):
-                    planned = planner.plan_path(
-                        with_zone_room(s, room_m), grid, hint=path_plan.choice
-                    )
+                    planned = planner.plan_path(with_zone_room(s, room_m), grid)
             with hooks.stage("mission", name):
                 return planned, build_missions(s, planned.path, leg=SortieLeg(s, room_m))
 

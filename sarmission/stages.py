@@ -33,6 +33,11 @@ def _no_tick(n: int = 1) -> None:
 class StageHooks:
     """No timing, no progress: what the library does by default."""
 
+    # the hooks measure this process's stages (StageLog): a plan's methods then
+    # run one after another in it, not in processes of their own
+    # (sarmission.pipeline.method_jobs)
+    one_process = False
+
     @contextmanager
     def stage(self, name: str, method: str = "", total: int | None = None) -> Iterator[Tick]:
         yield _no_tick
@@ -65,6 +70,8 @@ class StageLog(StageHooks):
     ``on_record`` (if given) gets each record as its stage ends. A stage
     opened inside another is recorded on its own and its time left out of
     the outer stage's (each record is that stage's exclusive time)."""
+
+    one_process = True
 
     def __init__(self, on_record: Callable[[StageRecord], None] | None = None) -> None:
         self.records: list[StageRecord] = []

@@ -45,6 +45,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba.extending import register_jitable
 
 G_MPS2 = 9.80665
 L1_DAMPING = 0.75  # NAVL1_DAMPING default (AP_L1_Control.cpp)
@@ -103,8 +104,8 @@ _SETTLED_MIN_STEPS = 8  # a shorter stretch is integrated as usual
 
 
 # What a leg's kernel returns as its status: the leg's waypoint was done;
-# the track buffers are full (grown, and the leg goes on from where it
-# stopped); the step budget ran out.
+# the track buffers are full (TrackBuffer.fly grows them and the leg goes on
+# exactly as if it had not stopped); the step budget ran out.
 REACHED, FULL, OUT_OF_STEPS = 0, 1, 2
 
 
@@ -133,6 +134,20 @@ class TrackBuffer:
         settled[: self.n] = self.settled[: self.n]
         self.settled = settled
 
+    def fly(self, kernel: Callable, steps: int, state: tuple, params: tuple):
+        """One leg flown by ``kernel`` (``kernel(xs, ys, banks, settled, n,
+        steps, *state, *params)`` returning ``(n, steps, *state, status)``),
+        the buffers grown whenever it stops FULL and the leg flown on from
+        where it stopped. Returns (steps, state, status)."""
+        while True:
+            n, steps, *state, status = kernel(
+                self.xs, self.ys, self.banks, self.settled, self.n, steps, *state, *params
+            )
+            self.n = n
+            if status != FULL:
+                return steps, tuple(state), status
+            self.grow()
+
     def views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The track so far (x, y, settled), as :data:`StopCheck` gets it."""
         return self.xs[: self.n], self.ys[: self.n], self.settled[: self.n]
@@ -147,61 +162,60 @@ class TrackBuffer:
         )
 
 
+def leg_ends(wp: np.ndarray, leg: int) -> tuple[float, float, float, float]:
+    """The start and end of leg ``leg`` of ``wp`` as floats: ax, ay, bx, by."""
+    return float(wp[leg, 0]), float(wp[leg, 1]), float(wp[leg + 1, 0]), float(wp[leg + 1, 1])
+
+
 def track_capacity(lengths: np.ndarray, step_m: float) -> int:
     """A first size for the buffers of a flight over legs of ``lengths``."""
     return int(1.25 * float(np.sum(lengths)) / step_m) + 4 * len(lengths) + 1024
 
 
 def compiled(kernel: Callable) -> Callable:
-    """``kernel`` compiled with numba (cached on disk beside the module), or
-    as it is when numba is absent or off (NUMBA_DISABLE_JIT=1): the same
-    arithmetic either way (tests/test_tracking.py compares the two)."""
+    """``kernel`` compiled with numba (cached on disk beside the module; as it
+    is with NUMBA_DISABLE_JIT=1): the same arithmetic either way
+    (tests/test_tracking.py compares the two)."""
     return _compile(kernel)
 
 
 @functools.cache
 def _compile(kernel: Callable) -> Callable:
-    try:
-        from numba import njit
-    except ImportError:  # pragma: no cover - numba is a dependency
-        return kernel
+    from numba import njit
+
     return njit(cache=True, nogil=True)(kernel)
 
 
+@register_jitable
+def lay_settled(bufs, n, k, along, step_m, leg, xtrack, bank):
+    """``k`` steps of a settled stretch written from index ``n`` of ``bufs``
+    (x, y, |bank|, settled): laid along the leg (``leg``: its start and unit
+    direction, ax, ay, ux, uy) at the cross-track it settled at, from
+    ``along``, at ``bank``. Returns the new ``n``. Part of both guidance
+    models' compiled kernels (numba's register_jitable), plain Python when
+    called from plain Python."""
+    xs, ys, banks, settled = bufs
+    ax, ay, ux, uy = leg
+    for j in range(k):
+        s = along + step_m * (j + 1)
+        xs[n + j] = ax + s * ux - xtrack * uy
+        ys[n + j] = ay + s * uy + xtrack * ux
+        banks[n + j] = bank
+        settled[n + j] = True
+    return n + k
+
+
+# fmt: off
 def _l1_leg(
-    xs,
-    ys,
-    rolls,
-    settled,
-    n,
-    steps,
-    max_steps,
-    x,
-    y,
-    psi,
-    phi,
-    ax,
-    ay,
-    bx,
-    by,
-    ab_len,
-    v,
-    dt,
-    step_m,
-    l1,
-    accept,
-    last,
-    lat_gain,
-    lag_k,
-    rate_step,
-    roll_lim,
-    eff_g,
-    skip_settled,
+    xs, ys, rolls, settled, n, steps,  # the buffers, the points and steps so far
+    x, y, psi, phi,  # the state
+    max_steps, ax, ay, bx, by, ab_len, v, dt, step_m, l1, accept, last,  # the leg
+    lat_gain, lag_k, rate_step, roll_lim, eff_g, skip_settled,  # the guidance and airframe
 ):
+    # fmt: on
     """One leg, A to B, of :func:`predict_track`: steps written from index
-    ``n`` of the buffers. Returns (n, steps, x, y, psi, phi, status), status
-    REACHED, FULL (``n`` is at the buffers' end; called again once they are
-    grown, the leg goes on exactly as if it had not stopped) or OUT_OF_STEPS.
+    ``n`` of the buffers, from the state (x, y, psi, phi). Returns (n, steps,
+    x, y, psi, phi, status) for :meth:`TrackBuffer.fly`.
 
     Plain Python on floats, compiled by :func:`compiled`: the velocity of the
     position update is kept for the next step, and the clamps are comparisons
@@ -214,6 +228,7 @@ def _l1_leg(
     bearing = math.atan2(by - ay, bx - ax)
     # where a settled aircraft may be laid to: short of B's acceptance
     settle_to = ab_len - (0.0 if last else accept) - 3.0 * step_m
+    bufs, leg = (xs, ys, rolls, settled), (ax, ay, ux, uy)  # for lay_settled
     behind_a = v * 3.0
     vx, vy = v * math.cos(psi), v * math.sin(psi)
     while steps < max_steps:
@@ -243,13 +258,7 @@ def _l1_leg(
                 if k >= _SETTLED_MIN_STEPS:
                     if n + k > cap:
                         return n, steps, x, y, psi, phi, 1
-                    for j in range(k):
-                        s = along + step_m * (j + 1)
-                        xs[n + j] = ax + s * ux - xtrack * uy
-                        ys[n + j] = ay + s * uy + xtrack * ux
-                        rolls[n + j] = abs(phi)
-                        settled[n + j] = True
-                    n += k
+                    n = lay_settled(bufs, n, k, along, step_m, leg, xtrack, abs(phi))
                     x, y = xs[n - 1], ys[n - 1]
                     steps += k
                     continue
@@ -347,41 +356,24 @@ def predict_track(
         else:
             turn = 90.0
         accept = min(settings.wp_radius_m, l1) * min(turn, 90.0) / 90.0
-        while True:
-            n_done, steps, x, y, psi, phi, status = fly_leg(
-                buf.xs,
-                buf.ys,
-                buf.banks,
-                buf.settled,
-                buf.n,
-                steps,
-                max_steps,
-                x,
-                y,
-                psi,
-                phi,
-                float(wp[leg, 0]),
-                float(wp[leg, 1]),
-                float(wp[leg + 1, 0]),
-                float(wp[leg + 1, 1]),
-                ab_len,
-                v,
-                dt,
-                step_m,
-                l1,
-                accept,
-                leg == n - 2,
-                k_l1 * v * v / l1,
-                min(1.0, dt / lag),
-                rate_lim * dt,
-                roll_lim,
-                eff_g,
-                skip_settled,
-            )
-            buf.n = n_done
-            if status != FULL:
-                break
-            buf.grow()
+        params = (
+            max_steps,
+            *leg_ends(wp, leg),
+            ab_len,
+            v,
+            dt,
+            step_m,
+            l1,
+            accept,
+            leg == n - 2,
+            k_l1 * v * v / l1,
+            min(1.0, dt / lag),
+            rate_lim * dt,
+            roll_lim,
+            eff_g,
+            skip_settled,
+        )
+        steps, (x, y, psi, phi), status = buf.fly(fly_leg, steps, (x, y, psi, phi), params)
         if status == REACHED:
             reached.append(buf.n - 1)
     return buf.finished(reached, np.degrees(buf.banks[: buf.n]))

@@ -62,7 +62,6 @@ import numpy as np
 
 from sarmission.tracking import (
     _SETTLED_MIN_STEPS,
-    FULL,
     G_MPS2,
     SETTLED_ANGLE_RAD,
     SETTLED_XTRACK_M,
@@ -70,6 +69,8 @@ from sarmission.tracking import (
     StopCheck,
     TrackBuffer,
     compiled,
+    lay_settled,
+    leg_ends,
     track_capacity,
 )
 
@@ -148,54 +149,28 @@ class NPFGSettings:
         return max(0.25, speed_mps * STEP_S)
 
 
+# fmt: off
 def _npfg_leg(
-    xs,
-    ys,
-    banks,
-    settled,
-    n,
-    steps,
-    max_steps,
-    limit,
-    x,
-    y,
-    psi,
-    phi,
-    roll_sp,
-    ax,
-    ay,
-    bx,
-    by,
-    ab_len,
-    v,
-    dt,
-    step_m,
-    bound,
-    switch,
-    accept,
-    last,
-    after_takeoff,
-    lag_k,
-    rate_step,
-    slew_step,
-    p_gain,
-    roll_lim,
-    eff_g,
-    skip_settled,
+    xs, ys, banks, settled, n, steps,  # the buffers, the points and steps so far
+    x, y, psi, phi, roll_sp,  # the state
+    max_steps, limit, ax, ay, bx, by, ab_len, v, dt, step_m,  # the leg
+    bound, switch, accept, last, after_takeoff,
+    lag_k, rate_step, slew_step, p_gain, roll_lim, eff_g, skip_settled,  # guidance and airframe
 ):
+    # fmt: on
     """One leg, A to B, of :func:`predict_track`, steps written from index
-    ``n`` of the buffers, at most up to ``limit`` steps (the leg's budget).
-    Returns (n, steps, x, y, psi, phi, roll_sp, status): status REACHED,
-    FULL (``n`` is at the buffers' end; called again once they are grown, the
-    leg goes on as if it had not stopped) or OUT_OF_STEPS (missed, or
-    ``max_steps``: the next leg from here). Plain Python on floats, compiled
-    by :func:`sarmission.tracking.compiled`."""
+    ``n`` of the buffers from the state (x, y, psi, phi, roll_sp), at most up
+    to ``limit`` steps (the leg's budget). Returns (n, steps, x, y, psi, phi,
+    roll_sp, status) for :meth:`sarmission.tracking.TrackBuffer.fly`; status
+    OUT_OF_STEPS: missed, or ``max_steps`` (the next leg from here). Plain
+    Python on floats, compiled by :func:`sarmission.tracking.compiled`."""
     pi = math.pi
     two_pi = 2.0 * math.pi
     cap = len(xs)
     ux, uy = (bx - ax) / ab_len, (by - ay) / ab_len
     bearing = math.atan2(uy, ux)
     settle_to = ab_len - (0.0 if last else accept) - 3.0 * step_m
+    bufs, leg = (xs, ys, banks, settled), (ax, ay, ux, uy)  # for lay_settled
     while steps < limit:
         if n >= cap:
             return n, steps, x, y, psi, phi, roll_sp, 1
@@ -226,13 +201,7 @@ def _npfg_leg(
                 if k >= _SETTLED_MIN_STEPS:
                     if n + k > cap:
                         return n, steps, x, y, psi, phi, roll_sp, 1
-                    for j in range(k):
-                        s = along + step_m * (j + 1)
-                        xs[n + j] = ax + s * ux - xtrack * uy
-                        ys[n + j] = ay + s * uy + xtrack * ux
-                        banks[n + j] = abs(phi)
-                        settled[n + j] = True
-                    n += k
+                    n = lay_settled(bufs, n, k, along, step_m, leg, xtrack, abs(phi))
                     x, y = xs[n - 1], ys[n - 1]
                     steps += k
                     continue
@@ -327,48 +296,29 @@ def predict_track(
         # after the leg plus two full turns at the bank limit (MISSED_TURNS)
         turn_r = v * v / (eff_g * math.tan(roll_lim)) if roll_lim > 0 else math.inf
         budget = steps + int((ab_len + bound + MISSED_TURNS * 2 * math.pi * turn_r) / step_m) + 1
-        while True:
-            n_done, steps, x, y, psi, phi, roll_sp, status = fly_leg(
-                buf.xs,
-                buf.ys,
-                buf.banks,
-                buf.settled,
-                buf.n,
-                steps,
-                max_steps,
-                min(max_steps, budget),
-                x,
-                y,
-                psi,
-                phi,
-                roll_sp,
-                float(wp[leg, 0]),
-                float(wp[leg, 1]),
-                float(wp[leg + 1, 0]),
-                float(wp[leg + 1, 1]),
-                ab_len,
-                v,
-                dt,
-                step_m,
-                bound,
-                settings.switch_distance_m(v),
-                settings.acceptance_m(v),
-                leg == n - 2,
-                leg == 0,  # previous setpoint is the take-off: straight at B
-                1.0 - math.exp(-dt / settings.roll_tc_s),  # the first-order lag over a step
-                math.radians(settings.roll_rate_dps) * dt,
-                math.radians(settings.roll_slew_dps) * dt
-                if settings.roll_slew_dps > 0
-                else math.inf,
-                p_gain,
-                roll_lim,
-                eff_g,
-                skip_settled,
-            )
-            buf.n = n_done
-            if status != FULL:
-                break
-            buf.grow()
+        params = (
+            max_steps,
+            min(max_steps, budget),
+            *leg_ends(wp, leg),
+            ab_len,
+            v,
+            dt,
+            step_m,
+            bound,
+            settings.switch_distance_m(v),
+            settings.acceptance_m(v),
+            leg == n - 2,
+            leg == 0,  # previous setpoint is the take-off: straight at B
+            1.0 - math.exp(-dt / settings.roll_tc_s),  # the first-order lag over a step
+            math.radians(settings.roll_rate_dps) * dt,
+            math.radians(settings.roll_slew_dps) * dt if settings.roll_slew_dps > 0 else math.inf,
+            p_gain,
+            roll_lim,
+            eff_g,
+            skip_settled,
+        )
+        state = (x, y, psi, phi, roll_sp)
+        steps, (x, y, psi, phi, roll_sp), _ = buf.fly(fly_leg, steps, state, params)
         # reached, or missed (or max_steps): the next leg from here
         reached.append(buf.n - 1)
     return buf.finished(reached, np.degrees(buf.banks[: buf.n]))

@@ -342,10 +342,6 @@ class PathPlan:
     plan_time_s: float = 0.0
     notes: str = ""
     lanes: tuple[tuple[tuple[float, float], tuple[float, float]], ...] = ()
-    # what the planner chose among its own candidates, given back to it as
-    # ``hint`` when the tracking search plans the path again with other arc
-    # settings (sarmission.planners.sweep: the lane set and the trim)
-    choice: object = None
 
 
 @runtime_checkable
@@ -359,10 +355,7 @@ class PathPlanner(Protocol):
 
     name: str
 
-    def plan_path(self, site: LocalScenario, grid: Grid, hint: object = None) -> PathPlan:
-        """The path; ``hint`` is the ``choice`` of an earlier plan of the same
-        area with other arc settings (a planner may ignore it)."""
-        ...
+    def plan_path(self, site: LocalScenario, grid: Grid) -> PathPlan: ...
 
 
 # --------------------------------------------------------------------------

@@ -324,21 +324,3 @@ def test_same_plan_as_the_stored_reference(case):
         np.asarray(plan.lanes, dtype=float), want["lanes"], rtol=0.0, atol=1e-6
     )
     assert flown_score(site, plan.path).J == pytest.approx(want["flown_J"], rel=1e-12)
-
-
-def test_a_plan_given_its_own_choice_as_hint_is_the_same_plan():
-    """The tracking search plans a path planner's area again at other arc
-    settings with the first plan's choice as ``hint``: the set and trim are
-    taken as chosen (leave-out and score as ever), so given the choice of the
-    full search at the same settings it is the same plan; a set that is not
-    there falls back to the full search."""
-    site = localize(load_scenario(SWEEP_REFERENCE.parents[2] / "examples/geojson_area.toml"))
-    tuned = with_arcs(site, 1.3, 15.0)
-    grid = build_grid(site)
-    full = SweepPlanner().plan_path(tuned, grid)
-    label, trim = full.choice
-    assert label in full.notes and f"trimmed by {trim:g} r_s" in full.notes
-    for hint in (full.choice, ("no such lane set", trim)):
-        again = SweepPlanner().plan_path(tuned, grid, hint=hint)
-        assert again.notes == full.notes and again.choice == full.choice
-        np.testing.assert_array_equal(again.path.xy(), full.path.xy())

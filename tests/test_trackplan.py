@@ -14,11 +14,12 @@ from shapely.geometry import LineString, Point
 from sites import turns_by_speed
 
 from sarmission import pipeline
-from sarmission.errors import PlanningError
+from sarmission.errors import PlanningError, ScenarioError
 from sarmission.parameters import read_parm_values
 from sarmission.path import search_polyline
 from sarmission.pipeline import comparison_rows, plan_scenario, plan_site, write_plan_result
 from sarmission.scenario import load_scenario, localize, parse_scenario
+from sarmission.stages import StageLog
 from sarmission.trackcheck import crosstrack_max_m
 from sarmission.tracking import L1Settings, predict_track
 from sarmission.tracking_px4 import NPFGSettings
@@ -409,3 +410,28 @@ def test_room_that_buys_no_clearance_is_tried_once_and_not_carried_on():
     rooms = sorted({round(room, 6) for _, _, room in calls if room > 0})
     assert len(rooms) <= 2, calls
     assert r.tracking.within_bounds
+
+
+def test_methods_planned_in_forked_processes_are_the_ones_planned_one_after_another(
+    monkeypatch,
+):
+    # the left-out case above: paper-dp refused by the zone buffer, creeping-line
+    # planned; its error comes back from the child with its cause and fix
+    site = _site(_uav_text(1529, None))
+    monkeypatch.setenv(pipeline.JOBS_ENV, "2")
+    assert pipeline.method_jobs(2) == 2
+    forked = plan_site(site, ["paper-dp", "creeping-line"])
+    monkeypatch.setenv(pipeline.JOBS_ENV, "1")
+    assert pipeline.method_jobs(2) == 1
+    alone = plan_site(site, ["paper-dp", "creeping-line"])
+    assert forked.skipped == alone.skipped and forked.skipped[0][0] == "paper-dp"
+    [a], [b] = forked.results, alone.results
+    assert a.missions == b.missions and a.flown.J == b.flown.J
+    assert a.tracking == b.tracking and a.parameters == b.parameters
+    # a bench's StageLog times this process's stages: one process, whatever is set
+    monkeypatch.setenv(pipeline.JOBS_ENV, "2")
+    assert pipeline.method_jobs(2, StageLog()) == 1
+    for bad in ("two", "0"):
+        monkeypatch.setenv(pipeline.JOBS_ENV, bad)
+        with pytest.raises(ScenarioError, match=r"^SARMISSION_JOBS: .*set it to 1 or more"):
+            pipeline.method_jobs(2)

@@ -28,7 +28,7 @@ class PatternPlanner:
     def legs(self, site: LocalScenario):
         return pattern_legs(site, self.name)
 
-    def plan_path(self, site: LocalScenario, grid: Grid, hint: object = None) -> PathPlan:
+    def plan_path(self, site: LocalScenario, grid: Grid) -> PathPlan:
         started = time.perf_counter()
         legs = self.legs(site)
         path, flown = fly_legs(site, legs, self.name)

@@ -623,9 +623,7 @@ class SweepPlanner:
 
     name = "sweep"
 
-    def plan_path(
-        self, site: LocalScenario, grid: Grid | None = None, hint: tuple | None = None
-    ) -> PathPlan:
+    def plan_path(self, site: LocalScenario, grid: Grid | None = None) -> PathPlan:
         started = time.perf_counter()
         cpu_started = time.process_time()
         fly_r, step = _settings(site)
@@ -679,33 +677,26 @@ class SweepPlanner:
                 return
             tried.append((score, trim, got, lanes, label))
 
-        # planned again for other arc settings (the tracking search): the set
-        # and trim chosen before, the leave-out and the full score as ever; the
-        # whole search only when that set is gone or cannot be flown now
-        hinted = [] if hint is None else [(lb, ln) for lb, ln in lane_sets if lb == hint[0]]
-        if hinted:
-            run(hinted[0][1], hint[1], hinted[0][0])
-        if not tried:
-            if len(lane_sets[0][1]) > MANY_LANES:
-                # many lanes: each candidate costs seconds and the airport legs and
-                # edges weigh little; the plain set at two trims, as before
-                for trim in MANY_LANES_TRIMS:
-                    run(lane_sets[0][1], trim, lane_sets[0][0])
-                lane_sets = []
-            # the lane sets compared at the first trims, then the best one at the rest
-            for n_set, (label, lanes) in enumerate(lane_sets):
-                if n_set and time.process_time() - cpu_started > 0.5 * IMPROVE_S:
-                    break
-                for trim in END_TRIMS[:SET_TRIMS]:
-                    run(lanes, trim, label)
-            first = _pick(tried) if tried else None
-            # the best set, and the first by the estimate, at the other trims
-            again = lane_sets[:1]
-            if lane_sets and first is not None and first[3] is not lane_sets[0][1]:
-                again.insert(0, (first[4], first[3]))
-            for label, lanes in again:
-                for trim in END_TRIMS[SET_TRIMS:]:
-                    run(lanes, trim, label)
+        if len(lane_sets[0][1]) > MANY_LANES:
+            # many lanes: each candidate costs seconds and the airport legs and
+            # edges weigh little; the plain set at two trims, as before
+            for trim in MANY_LANES_TRIMS:
+                run(lane_sets[0][1], trim, lane_sets[0][0])
+            lane_sets = []
+        # the lane sets compared at the first trims, then the best one at the rest
+        for n_set, (label, lanes) in enumerate(lane_sets):
+            if n_set and time.process_time() - cpu_started > 0.5 * IMPROVE_S:
+                break
+            for trim in END_TRIMS[:SET_TRIMS]:
+                run(lanes, trim, label)
+        first = _pick(tried) if tried else None
+        # the best set, and the first by the estimate, at the other trims
+        again = lane_sets[:1]
+        if lane_sets and first is not None and first[3] is not lane_sets[0][1]:
+            again.insert(0, (first[4], first[3]))
+        for label, lanes in again:
+            for trim in END_TRIMS[SET_TRIMS:]:
+                run(lanes, trim, label)
         if not tried:
             raise failure
         # lanes whose water is not worth the flight to them (a sliver beside a
@@ -741,5 +732,4 @@ class SweepPlanner:
                 f"{left_out} short left out on flown J"
             ),
             lanes=tuple(flown),
-            choice=(label, trim),
         )

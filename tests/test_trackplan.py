@@ -435,3 +435,26 @@ def test_methods_planned_in_forked_processes_are_the_ones_planned_one_after_anot
         monkeypatch.setenv(pipeline.JOBS_ENV, bad)
         with pytest.raises(ScenarioError, match=r"^SARMISSION_JOBS: .*set it to 1 or more"):
             pipeline.method_jobs(2)
+
+
+def test_the_search_builds_no_candidate_that_cannot_be_chosen():
+    # uav_two_zones with paper-dp: the own arcs (40 degrees a waypoint) are
+    # 150 m off with the default guidance and 219 m with the best guess, and
+    # 26 m from a zone: room beside the zones goes to the search's candidates,
+    # not to those arcs again (no guidance follows them within twice the
+    # tolerance, wherever the zones are). 1.15 r_min at 15 degrees keeps both
+    # bounds in 4 sorties: the 20 degree step of that radius is tried for
+    # fewer sorties, and nothing wider is built.
+    site = _site(UAV_TWO_ZONES.read_text())
+    _, calls, r = _captured_build(site, "paper-dp")
+    t = r.tracking
+    assert t.within_bounds and (t.turn_radius_factor, t.heading_step_deg) == (1.15, 15.0)
+    assert len(r.missions) > 1 and t.zone_room_m > 0.0
+    room = t.zone_room_m
+    assert calls == [
+        (1.0, 40.0, 0.0),
+        (1.0, 15.0, room),
+        (1.0, 20.0, room),
+        (1.15, 15.0, room),
+        (1.15, 20.0, room),
+    ]

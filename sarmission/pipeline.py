@@ -288,9 +288,10 @@ def _forked_method(name: str):
 
 def _each_method(site: LocalScenario, grid: Grid, methods: list[str], poc, hooks: StageHooks):
     """(name, MethodResult or PlanningError) of each method, in order. With
-    several methods and CPUs they run in forked processes at once (each the
-    same computation as alone: the search budgets are CPU time, not wall
-    time), the hooks' stages shown as one "planning ..." stage counting them."""
+    several methods and CPUs they run in forked processes at once, each what
+    it would run alone (its search budgets are CPU time, which another
+    process's load does not cut), the hooks' stages shown as one "planning
+    ..." stage counting them."""
     jobs = method_jobs(len(methods), hooks)
     if jobs == 1:
         for name in methods:
@@ -305,14 +306,14 @@ def _each_method(site: LocalScenario, grid: Grid, methods: list[str], poc, hooks
     _FORKED = (site, grid, poc)
     try:
         context = multiprocessing.get_context("fork")
-        with (
-            hooks.stage(f"planning {', '.join(methods)}", total=len(methods)) as tick,
-            ProcessPoolExecutor(jobs, mp_context=context) as pool,
-        ):
+        with ProcessPoolExecutor(jobs, mp_context=context) as pool:
+            # with fork the first submit starts every worker, before the pool's
+            # own thread and before the progress bar's: no thread is copied
             futures = [pool.submit(_forked_method, name) for name in methods]
-            for f in futures:
-                f.add_done_callback(lambda _f: tick(1))
-            got = [f.result() for f in futures]
+            with hooks.stage(f"planning {', '.join(methods)}", total=len(methods)) as tick:
+                for f in futures:
+                    f.add_done_callback(lambda _f: tick(1))
+                got = [f.result() for f in futures]
     finally:
         _FORKED = None
     for name, r in zip(methods, got, strict=True):

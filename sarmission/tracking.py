@@ -97,7 +97,7 @@ def _wrap(a: float) -> float:
 # On a straight leg the aircraft settles onto the line (L1 guidance converges
 # exponentially); once it is this close, with the wings this level, the steps up
 # to the waypoint's acceptance change nothing the checks can see, so they are
-# laid along the leg in one numpy call instead of being integrated one by one.
+# laid along the leg (lay_settled) instead of being integrated one by one.
 SETTLED_XTRACK_M = 0.01
 SETTLED_ANGLE_RAD = 1e-4
 _SETTLED_MIN_STEPS = 8  # a shorter stretch is integrated as usual
@@ -172,15 +172,11 @@ def track_capacity(lengths: np.ndarray, step_m: float) -> int:
     return int(1.25 * float(np.sum(lengths)) / step_m) + 4 * len(lengths) + 1024
 
 
+@functools.cache
 def compiled(kernel: Callable) -> Callable:
     """``kernel`` compiled with numba (cached on disk beside the module; as it
     is with NUMBA_DISABLE_JIT=1): the same arithmetic either way
     (tests/test_tracking.py compares the two)."""
-    return _compile(kernel)
-
-
-@functools.cache
-def _compile(kernel: Callable) -> Callable:
     from numba import njit
 
     return njit(cache=True, nogil=True)(kernel)

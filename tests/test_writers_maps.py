@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 from matplotlib import image as mpimg
-from shapely.geometry import LineString, Point, box, shape
+from shapely.geometry import LinearRing, LineString, Point, box, shape
 
 sys.path.insert(0, os.path.dirname(__file__))
 from test_mission import make_path, make_site  # noqa: E402
@@ -100,8 +100,6 @@ def test_geojson_features(plan):
     ring = area["geometry"]["coordinates"][0]
     want = {(round(v.lon_deg, 6), round(v.lat_deg, 6)) for v in site.scenario.area}
     assert {(round(p[0], 6), round(p[1], 6)) for p in ring} == want
-    from shapely.geometry import LinearRing
-
     assert LinearRing(ring).is_ccw
     # Path geometry follows the points through the frame.
     first_path = next(f for f in doc["features"] if f["properties"]["kind"] == "path")
@@ -109,6 +107,34 @@ def test_geojson_features(plan):
     assert first_path["geometry"]["coordinates"][0] == pytest.approx(
         [p0.lon_deg, p0.lat_deg], abs=1e-8
     )
+
+
+def test_geojson_cells_are_the_grid_cells_that_are_searchable_or_touch_the_area(plan):
+    """Each cell feature is its grid box through the frame, counter-clockwise,
+    and the cells listed are the searchable ones plus those touching the area."""
+    site, grid, route, path, missions = plan
+    doc = geojson_dict(site, grid, None, None)
+    cells = [f for f in doc["features"] if f["properties"]["kind"] == "cell"]
+    size = grid.cell_size_m
+    want = []
+    for ix in range(grid.nx):
+        for iy in range(grid.ny):
+            x0, y0 = grid.origin_x_m + ix * size, grid.origin_y_m + iy * size
+            cell = box(x0, y0, x0 + size, y0 + size)
+            if grid.searchable[ix, iy] or cell.intersects(site.area):
+                want.append((ix, iy, cell))
+    assert [(f["properties"]["ix"], f["properties"]["iy"]) for f in cells] == [
+        (ix, iy) for ix, iy, _ in want
+    ]
+    assert any(not f["properties"]["searchable"] for f in cells)
+    for f, (ix, iy, cell) in zip(cells, want, strict=True):
+        assert f["properties"]["searchable"] == bool(grid.searchable[ix, iy])
+        assert f["properties"]["area_m2"] == float(grid.cell_area_m2[ix, iy])
+        ring = f["geometry"]["coordinates"][0]
+        assert len(ring) == 5 and LinearRing(ring).is_ccw
+        for (lon, lat), (x, y) in zip(ring, cell.exterior.coords, strict=True):
+            p = site.frame.latlon(x, y)
+            assert (lon, lat) == pytest.approx((p.lon_deg, p.lat_deg), abs=1e-8)
 
 
 def test_kml_parses(tmp_path, plan):
@@ -176,6 +202,11 @@ def test_write_outputs_single(tmp_path, plan):
         "gulf.png",
     ]
     assert sorted(p.name for p in out.iterdir()) == sorted(names + [".sarmission"])
+    # The streamed file is the document geojson_dict builds, one feature a line.
+    text = (out / "gulf.geojson").read_text(encoding="utf-8")
+    want = json.loads(json.dumps(geojson_dict(site, grid, route, path, missions)))
+    assert json.loads(text) == want
+    assert len(text.splitlines()) == len(want["features"]) + 2
 
 
 def test_write_outputs_split(tmp_path):

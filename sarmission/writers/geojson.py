@@ -1,6 +1,7 @@
 """GeoJSON (RFC 7946) of a plan, for QGIS and web maps.
 
-One FeatureCollection, WGS84 ``[lon, lat]``, exterior rings counter-clockwise.
+One FeatureCollection, one feature a line, WGS84 ``[lon, lat]``, exterior
+rings counter-clockwise.
 Positions are 2-D: RFC 7946 (section 4) reserves the third element for the
 height above the WGS84 ellipsoid, which the mission does not know (its
 altitudes are above home, and home's is above mean sea level); the
@@ -28,19 +29,20 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
+import shapely
 from pymavlink.dialects.v20 import common as mavlink
-from shapely.geometry import LineString, Polygon, box
+from shapely.geometry import LineString, Polygon
 from shapely.geometry.polygon import orient
 
 from sarmission.coverage import mission_runs
 from sarmission.mission import has_position
 from sarmission.types import CellRoute, FlightPath, Grid, LocalScenario, Mission
 from sarmission.writers.antimeridian import cut_geometry
-from sarmission.writers.atomic import write_text_atomic
+from sarmission.writers.atomic import atomic_open
 
 _DECIMALS = 9  # about 0.1 mm
 
@@ -81,6 +83,19 @@ def geojson_dict(
     path: FlightPath | None,
     missions: Sequence[Mission] = (),
 ) -> dict:
+    features = list(geojson_features(site, grid, route, path, missions))
+    return {"type": "FeatureCollection", "features": features}
+
+
+def geojson_features(
+    site: LocalScenario,
+    grid: Grid | None,
+    route: CellRoute | None,
+    path: FlightPath | None,
+    missions: Sequence[Mission] = (),
+) -> Iterator[dict]:
+    """The features of :func:`geojson_dict`, one at a time, each already cut
+    at the antimeridian, so that a writer need not hold them all."""
     frame = site.frame
 
     def lonlat(xy) -> list[list[float]]:
@@ -106,11 +121,15 @@ def geojson_dict(
     def feature(geometry: dict, **props) -> dict:
         return {"type": "Feature", "geometry": geometry, "properties": props}
 
-    features = [feature(area_geom(site.area), kind="area", name=site.scenario.name)]
+    def cut(f: dict) -> dict:  # RFC 7946 3.1.9: no edge across +-180
+        f["geometry"] = cut_geometry(f["geometry"])
+        return f
+
+    yield cut(feature(area_geom(site.area), kind="area", name=site.scenario.name))
     for z in site.zones:
         kind_of = type(z.source).__name__
-        features.append(feature(area_geom(z.shape), kind="zone", name=z.name, shape=kind_of))
-        features.append(
+        yield cut(feature(area_geom(z.shape), kind="zone", name=z.name, shape=kind_of))
+        yield cut(
             feature(
                 area_geom(z.keep_out),
                 kind="keep_out",
@@ -119,25 +138,8 @@ def geojson_dict(
             )
         )
     if grid is not None:
-        s = grid.cell_size_m
-        for ix in range(grid.nx):
-            for iy in range(grid.ny):
-                x0 = grid.origin_x_m + ix * s
-                y0 = grid.origin_y_m + iy * s
-                cell = box(x0, y0, x0 + s, y0 + s)
-                searchable = bool(grid.searchable[ix, iy])
-                if not searchable and not cell.intersects(site.area):
-                    continue
-                features.append(
-                    feature(
-                        polygon(cell),
-                        kind="cell",
-                        ix=ix,
-                        iy=iy,
-                        searchable=searchable,
-                        area_m2=float(grid.cell_area_m2[ix, iy]),
-                    )
-                )
+        for ring, props in _cells(site, grid):
+            yield cut(feature({"type": "Polygon", "coordinates": [ring]}, **props))
     if grid is not None and route is not None and len(route.cells) >= 1:
         centres = [grid.center(c) for c in route.cells]
         coords = lonlat(centres)
@@ -146,11 +148,11 @@ def geojson_dict(
             if len(coords) >= 2
             else {"type": "Point", "coordinates": coords[0]}
         )
-        features.append(feature(geom, kind="route", method=route.method, cells=len(route.cells)))
+        yield cut(feature(geom, kind="route", method=route.method, cells=len(route.cells)))
     if path is not None:
         for phase, xy in phase_runs(path):
             length = float(LineString(xy).length)
-            features.append(
+            yield cut(
                 feature(
                     {"type": "LineString", "coordinates": lonlat(xy)},
                     kind="path",
@@ -160,7 +162,7 @@ def geojson_dict(
             )
     for k, m in enumerate(missions, start=1):
         for phase, xy in mission_runs(site, m):
-            features.append(
+            yield cut(
                 feature(
                     {"type": "LineString", "coordinates": lonlat(xy)},
                     kind="mission_path",
@@ -170,7 +172,7 @@ def geojson_dict(
                 )
             )
     for k, m in enumerate(missions, start=1):
-        features.append(
+        yield cut(
             feature(
                 {
                     "type": "Point",
@@ -189,7 +191,7 @@ def geojson_dict(
         for seq, item in enumerate(m.items, start=1):
             if not has_position(item):
                 continue
-            features.append(
+            yield cut(
                 feature(
                     {
                         "type": "Point",
@@ -208,9 +210,35 @@ def geojson_dict(
                     alt_amsl_m=float(m.home_alt_m + item.alt_m),
                 )
             )
-    for f in features:  # RFC 7946 3.1.9: no edge across +-180
-        f["geometry"] = cut_geometry(f["geometry"])
-    return {"type": "FeatureCollection", "features": features}
+
+
+def _cells(site: LocalScenario, grid: Grid):
+    """(ring, properties) of every cell that is searchable or touches the
+    area, in the order ix, then iy: the ring counter-clockwise from the
+    south-east corner as shapely's ``box`` gives it, every corner of every
+    cell in one transform (250,000 cells in seconds, not one Polygon each)."""
+    size = grid.cell_size_m
+    ix, iy = (a.ravel() for a in np.meshgrid(np.arange(grid.nx), np.arange(grid.ny), indexing="ij"))
+    x0 = grid.origin_x_m + ix * size
+    y0 = grid.origin_y_m + iy * size
+    x1, y1 = x0 + size, y0 + size
+    searchable = grid.searchable[ix, iy]
+    keep = searchable.copy()
+    out = ~searchable
+    keep[out] = shapely.intersects(shapely.box(x0[out], y0[out], x1[out], y1[out]), site.area)
+    ix, iy, searchable = ix[keep], iy[keep], searchable[keep]
+    x0, y0, x1, y1 = x0[keep], y0[keep], x1[keep], y1[keep]
+    xs = np.column_stack([x1, x1, x0, x0, x1]).ravel()
+    ys = np.column_stack([y0, y1, y1, y0, y0]).ravel()
+    lat, lon = site.frame.to_geodetic(xs, ys)
+    lons = [round(v, _DECIMALS) for v in np.atleast_1d(lon).tolist()]
+    lats = [round(v, _DECIMALS) for v in np.atleast_1d(lat).tolist()]
+    areas = grid.cell_area_m2[ix, iy].tolist()
+    for k, (i, j, sea) in enumerate(
+        zip(ix.tolist(), iy.tolist(), searchable.tolist(), strict=True)
+    ):
+        ring = [[lons[5 * k + c], lats[5 * k + c]] for c in range(5)]
+        yield ring, {"kind": "cell", "ix": i, "iy": j, "searchable": sea, "area_m2": areas[k]}
 
 
 def write_geojson(
@@ -221,5 +249,14 @@ def write_geojson(
     flight_path: FlightPath | None,
     missions: Sequence[Mission] = (),
 ) -> Path:
-    doc = geojson_dict(site, grid, route, flight_path, missions)
-    return write_text_atomic(path, json.dumps(doc, allow_nan=False, indent=1) + "\n")
+    """The features stream to the file, one a line, so that a 250,000-cell
+    grid is neither held as one document nor encoded by the indenting (pure
+    Python) JSON encoder."""
+    features = geojson_features(site, grid, route, flight_path, missions)
+    with atomic_open(path) as f:
+        f.write('{"type": "FeatureCollection", "features": [\n')
+        for k, feat in enumerate(features):
+            f.write(",\n" if k else "")
+            f.write(json.dumps(feat, allow_nan=False))
+        f.write("\n]}\n")
+    return Path(path)

@@ -213,8 +213,8 @@ def mission_stats(mission: Mission) -> MissionStats:
     distance = 0.0
     here: LatLon | None = None
     for item in mission.items:
-        if item.command == mavlink.MAV_CMD_DO_CHANGE_SPEED and item.param2 > 0:
-            speed = item.param2
+        if (commanded := commanded_speed_mps(item)) is not None:
+            speed = commanded
             continue
         target = None
         if item.command in NAV_POSITIONED_COMMANDS:
@@ -296,6 +296,16 @@ def build_fence(site: LocalScenario) -> tuple[FencePolygon | FenceCircle, ...]:
 def fence_item_count(fence: Sequence[FencePolygon | FenceCircle]) -> int:
     """Fence items as uploaded: one per polygon vertex, one per circle."""
     return sum(len(f.vertices) if isinstance(f, FencePolygon) else 1 for f in fence)
+
+
+def commanded_speed_mps(item: MissionItem) -> float | None:
+    """The speed a DO_CHANGE_SPEED sets (param2), or None: another command,
+    or a speed of -1 (no change), -2 (back to the default), 0, NaN or
+    infinite (which a hand-edited file may hold and ArduPilot refuses)."""
+    if item.command != mavlink.MAV_CMD_DO_CHANGE_SPEED:
+        return None
+    speed = float(item.param2)
+    return speed if math.isfinite(speed) and speed > 0.0 else None
 
 
 def has_position(item: MissionItem) -> bool:

@@ -51,6 +51,7 @@ from enum import Enum
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from sarmission.mission import commanded_speed_mps
 from sarmission.types import Firmware, LocalScenario, Mission
 
 G_MPS2 = 9.80665
@@ -173,12 +174,17 @@ def bank_deg(speed_mps: float, radius_m: float) -> float:
 
 
 def planned_airspeeds_mps(missions: Iterable[Mission]) -> list[float]:
-    """Every DO_CHANGE_SPEED airspeed the missions ask for."""
+    """Every DO_CHANGE_SPEED airspeed the missions ask for (speed type 0 as
+    the autopilot truncates it; a NaN or infinite type asks for none, and
+    ArduPilot refuses the item on upload; a speed as
+    :func:`sarmission.mission.commanded_speed_mps` reads it)."""
     return [
-        float(i.param2)
+        speed
         for m in missions
         for i in m.items
-        if i.command == mavlink.MAV_CMD_DO_CHANGE_SPEED and int(i.param1) == 0 and i.param2 > 0
+        if (speed := commanded_speed_mps(i)) is not None
+        and math.isfinite(i.param1)
+        and int(i.param1) == 0
     ]
 
 
@@ -309,6 +315,15 @@ def mission_parameters(
     return FlightParameters(firmware, tuple(params), _range_warning_lines(params))
 
 
+def _known_speeds(params: list[Parameter], v_lo, v_hi, cruise) -> list[Parameter]:
+    """The (min, max, cruise) airspeed parameters of the speeds the missions
+    give: a mission file without a speed (no DO_CHANGE_SPEED, no cruise speed:
+    a .waypoints has none) flies at the vehicle's own, which is then neither a
+    reason to refuse it nor a value to set."""
+    lo, hi, trim = params
+    return [p for p, v in ((lo, v_lo), (hi, v_hi), (trim, cruise)) if v > 0]
+
+
 def _ardupilot(v_lo, v_hi, cruise, bank, fence, land_start) -> list[Parameter]:
     rng = ARDUPILOT_AIRSPEED_RANGE_MPS
     params = [
@@ -337,6 +352,7 @@ def _ardupilot(v_lo, v_hi, cruise, bank, fence, land_start) -> list[Parameter]:
             "flown from take-off to the first speed change",
         ),
     ]
+    params = _known_speeds(params, v_lo, v_hi, cruise)
     if bank is not None:
         params.append(
             Parameter(
@@ -406,6 +422,7 @@ def _px4(v_lo, v_hi, cruise, bank, fence) -> list[Parameter]:
             documented_range=rng,
         ),
     ]
+    params = _known_speeds(params, v_lo, v_hi, cruise)
     if bank is not None:
         params.append(
             Parameter(
@@ -456,7 +473,8 @@ def _with_parm_roll(fp: FlightParameters, mission_file) -> FlightParameters:
         else ARDUPILOT_ROLL_RANGE_DEG,
     )
     params = list(fp.parameters)
-    params.insert(3, roll)
+    speeds = sum(p.name.startswith(("AIRSPEED_", "FW_AIRSPD_")) for p in params)
+    params.insert(speeds, roll)
     if fp.firmware is Firmware.PX4:
         why = f"the track was predicted with it ({parm.name})"
         for name, rng in (

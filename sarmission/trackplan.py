@@ -91,11 +91,10 @@ from typing import TypeVar
 
 import numpy as np
 import shapely
-from pymavlink.dialects.v20 import common as mavlink
 from shapely.geometry import LineString
 
 from sarmission.errors import PlanningError
-from sarmission.mission import has_position
+from sarmission.mission import commanded_speed_mps, has_position
 from sarmission.parameters import PX4_ROLL_RANGE_DEG, bank_deg
 from sarmission.scenario import outer_buffer
 from sarmission.trackcheck import (
@@ -230,8 +229,8 @@ def mission_legs(site: LocalScenario, mission: Mission) -> tuple[np.ndarray, np.
     speed = mission.cruise_speed_mps
     speeds = []
     for item in mission.items:
-        if item.command == mavlink.MAV_CMD_DO_CHANGE_SPEED and item.param2 > 0:
-            speed = item.param2
+        if (commanded := commanded_speed_mps(item)) is not None:
+            speed = commanded
         elif has_position(item):
             speeds.append(speed)
     return planned_xy(site, mission), np.asarray(speeds[1:], float)

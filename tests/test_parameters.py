@@ -135,3 +135,54 @@ def test_bank_formula():
     assert bank_deg(math.sqrt(9.80665 * 500), 500) == pytest.approx(45.0)
     site = _plan(CORNWALL).site
     assert flight_parameters(site, ()).get("FENCE_ENABLE") is None  # no missions, no fence items
+
+
+def _waypoints(tmp_path: Path, *rows: str) -> Path:
+    head = "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47.3977419\t8.5455938\t488\t1\n"
+    takeoff = "1\t0\t3\t22\t15\t0\t0\tnan\t47.3987\t8.5466\t100\t1\n"
+    tail = [
+        "\t0\t3\t16\t0\t0\t0\t0\t47.39\t8.54\t150\t1\n",
+        "\t0\t2\t20\t0\t0\t0\t0\t0\t0\t0\t1\n",
+    ]
+    lines = [f"{k}\t{r}\n" for k, r in enumerate(rows, start=2)]
+    lines += [f"{k}{r}" for k, r in enumerate(tail, start=2 + len(rows))]
+    path = tmp_path / "m.waypoints"
+    path.write_text(head + takeoff + "".join(lines))
+    return path
+
+
+@pytest.mark.parametrize("firmware", [Firmware.ARDUPILOT, Firmware.PX4])
+def test_a_mission_file_without_speeds_asks_for_no_airspeed(tmp_path, firmware):
+    """A .waypoints has no cruise speed; without DO_CHANGE_SPEED it flies at
+    the vehicle's own airspeeds, which are then neither refused nor set."""
+    from sarmission.parameters import mission_parameters
+    from sarmission.readers import read_mission_file
+
+    mission = read_mission_file(_waypoints(tmp_path))
+    params = mission_parameters([mission], None, firmware)
+    assert [p.name for p in params.parameters] == []
+    assert params.warnings == ()
+    assert params.problems(ARDUPLANE_DEFAULTS) == []
+
+
+def test_speed_or_its_type_nan_or_inf_asks_for_no_airspeed(tmp_path, capsys):
+    """DO_CHANGE_SPEED's speed type (param1) or speed (param2) NaN or
+    infinite: no airspeed, and upload fails on the link with its own line,
+    not on the number."""
+    from sarmission.mission import mission_stats
+    from sarmission.parameters import mission_parameters
+    from sarmission.readers import read_mission_file
+
+    for speed_type, speed in (("nan", "27.3"), ("inf", "27.3"), ("0", "inf"), ("0", "nan")):
+        row = f"0\t2\t178\t{speed_type}\t{speed}\t-1\t0\t0\t0\t0\t1"
+        mission = read_mission_file(_waypoints(tmp_path, row))
+        assert planned_airspeeds_mps([mission]) == []
+        assert mission_parameters([mission], None).parameters == ()
+        assert math.isfinite(mission_stats(mission).flight_time_s)
+    good = _waypoints(tmp_path, "0\t2\t178\t0\t27.3\t-1\t0\t0\t0\t0\t1")
+    assert planned_airspeeds_mps([read_mission_file(good)]) == [27.3]
+    path = _waypoints(tmp_path, "0\t2\t178\tnan\t27.3\t-1\t0\t0\t0\t0\t1")
+    code = main(["upload", str(path), "--connect", "udpin://127.0.0.1:34719", "--timeout", "0.01"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert err.startswith("sarmission: error: no autopilot answered") and len(err.splitlines()) == 1

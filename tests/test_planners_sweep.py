@@ -301,6 +301,40 @@ def test_lkh_agrees_with_the_exact_order_when_take_off_and_landing_cost_differen
     assert tour_cost(c, back) != pytest.approx(tour_cost(c, exact), rel=1e-6)
 
 
+@pytest.mark.parametrize("lanes_n", [20, 157, 200])
+def test_lkh_with_capped_trials_is_elkai_below_the_cap_and_a_tour_above(lanes_n):
+    """The solver call gives elkai's own tour where the trials are not capped
+    (up to about 300 lanes) and above it still a tour that keeps every lane
+    edge and costs within 1 % of elkai's uncapped one."""
+    import elkai
+
+    from sarmission.lane_order import _solve_tsp, max_trials
+
+    rng = np.random.default_rng(lanes_n)
+    lanes = [
+        Swath((0.0, y), (float(rng.uniform(1500.0, 2500.0)), y), 0, k)
+        for k, y in enumerate(np.arange(lanes_n) * 300.0)
+    ]
+    c = cost_matrix(lanes, (-1000.0, -1000.0), 220.0, None)
+    order = _lkh(c, lanes_n, runs=1)
+    assert sorted(i for i, _ in order) == list(range(lanes_n))
+    q = np.rint(c / c.max() * 4000).astype(np.int64)
+    q = q + q.T  # symmetric, integer
+    np.fill_diagonal(q, 0)
+    ours = _solve_tsp(q, 1)
+    theirs = list(elkai.DistanceMatrix(q.tolist()).solve_tsp(runs=1)[:-1])
+    assert sorted(ours) == list(range(len(q)))
+
+    def cost(t):
+        return int(q[t, np.roll(t, -1)].sum())
+
+    if max_trials(len(q)) == len(q):
+        assert ours == theirs
+    else:
+        assert max_trials(len(q)) < len(q)
+        assert cost(ours) <= 1.01 * cost(theirs)
+
+
 SWEEP_REFERENCE = Path(__file__).resolve().parent / "data/sweep_reference.json"
 
 

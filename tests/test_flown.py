@@ -237,3 +237,44 @@ def test_at_the_coarsest_spacing_areas_stay_within_a_thousandth_of_the_area():
     band = 0.3 * r_s
     assert 29 * band * (190 * KM - 4 * r_s) - 1e-3 * f.area_m2 <= f.research_area_m2
     assert f.research_area_m2 <= 29 * band * 190 * KM + 1e-3 * f.area_m2
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 40), h=st.floats(20.0, 400.0))
+def test_the_compiled_row_count_is_the_plain_one_and_a_brute_force_count(seed, n, h):
+    """Per lattice point, the pieces within r (points where a = b) counted by
+    the compiled kernel, by the same code as plain Python, and by putting
+    every point of the lattice to the exact distance test: all three equal."""
+    from sarmission.flown import _count_rows, row_shifts
+    from sarmission.tracking import compiled
+
+    rng = np.random.default_rng(seed)
+    r = 500.0
+    nu, nv = int(6000 / h) + 1, int(5000 / h) + 1
+    u0, v0 = -300.0, 200.0
+    shift = row_shifts(nv)
+    a = rng.uniform(-800.0, 6500.0, size=(n, 2))
+    b = np.where(rng.random((n, 1)) < 0.2, a, a + rng.uniform(-1500.0, 1500.0, size=(n, 2)))
+    a[0] = (2000.0, 2500.0)
+    b[0] = a[0] + [1000.0, 0.0]  # along the rows
+    lo, hi = np.minimum(a, b) - r, np.maximum(a, b) + r
+    i_lo = np.floor((lo[:, 0] - u0) / h).astype(np.int64) - 1
+    j_lo = np.floor((lo[:, 1] - v0) / h - 0.5).astype(np.int64) + 1
+    i_n = np.floor((hi[:, 0] - u0) / h).astype(np.int64) - i_lo + 1
+    j_n = np.floor((hi[:, 1] - v0) / h - 0.5).astype(np.int64) - j_lo + 1
+    args = (r, 1e-6, u0, v0, h, nu, nv, shift, np.int32(1), i_lo, i_n, j_lo, j_n)
+    fast = np.zeros(nu * nv, np.int32)
+    compiled(_count_rows)(fast, a, b, *args)
+    plain = np.zeros(nu * nv, np.int32)
+    _count_rows(plain, a, b, *args)
+    ii, jj = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+    pu = u0 + (ii + shift[jj]) * h
+    pv = v0 + (jj + 0.5) * h
+    brute = np.zeros((nu, nv), np.int32)
+    for (au, av), (bu, bv) in zip(a, b, strict=True):
+        du, dv = bu - au, bv - av
+        t = np.clip(((pu - au) * du + (pv - av) * dv) / max(du * du + dv * dv, 1e-300), 0, 1)
+        brute += ((pu - au - t * du) ** 2 + (pv - av - t * dv) ** 2 <= r * r).astype(np.int32)
+    assert np.array_equal(fast, plain)
+    assert np.array_equal(fast.reshape(nu, nv), brute)
+    assert brute.any()

@@ -149,14 +149,21 @@ def _samples(site: LocalScenario, path: FlightPath) -> tuple[np.ndarray, np.ndar
     length = np.hypot(seg[:, 0], seg[:, 1])
     speed = np.where(search, aircraft.search_speed_mps, aircraft.transit_speed_mps)
     n = np.maximum(1, np.ceil(length / step).astype(int))
+    # millions of samples on a large area: each temporary dropped once used,
+    # the arithmetic as it was
     k = np.repeat(np.arange(len(length)), n)  # segment of each sample
-    first = np.repeat(np.cumsum(n) - n, n)
-    j = np.arange(len(k)) - first  # sample index within its segment
-    f_mid = (j + 0.5) / n[k]
-    mid = xy[k] + f_mid[:, None] * seg[k]
-    dl = length[k] / n[k]
+    f_mid = np.arange(len(k)) - np.repeat(np.cumsum(n) - n, n)  # index within its segment
+    n_k = n[k]
+    f_mid = (f_mid + 0.5) / n_k
+    mid = seg[k]
+    mid *= f_mid[:, None]
+    del f_mid
+    mid += xy[k]  # xy[k] + f_mid * seg[k]
+    dl = length[k] / n_k
+    del n_k
     t_end = np.cumsum(dl / speed[k])
-    return mid, np.where(search[k], dl, 0.0), t_end
+    dl[~search[k]] = 0.0
+    return mid, dl, t_end
 
 
 def effectiveness(
@@ -172,8 +179,10 @@ def effectiveness(
     mid, dl, t_end = _samples(site, path)
     ix = np.floor((mid[:, 0] - grid.origin_x_m) / grid.cell_size_m).astype(int)
     iy = np.floor((mid[:, 1] - grid.origin_y_m) / grid.cell_size_m).astype(int)
+    del mid
     use = (dl > 0) & (ix >= 0) & (ix < grid.nx) & (iy >= 0) & (iy < grid.ny)
     ix, iy, dc, t = ix[use], iy[use], dl[use] * sweep_width / cell_area, t_end[use]
+    del use, dl, t_end
     coverage = np.zeros((grid.nx, grid.ny))
     np.add.at(coverage, (ix, iy), dc)
     pod_cells = pod(coverage)

@@ -229,6 +229,10 @@ def main(argv: list[str] | None = None) -> dict:
     if not args.no_save:
         RESULTS.mkdir(exist_ok=True)
         path = RESULTS / f"pipeline-{stamp}.json"
+        n = 1
+        while path.exists():  # two runs started in the same second: both kept
+            n += 1
+            path = RESULTS / f"pipeline-{stamp}-{n}.json"
         path.write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
         print(f"\nwrote {path.relative_to(RESULTS.parent.parent)}")
     return result

@@ -302,17 +302,41 @@ def flown_polyline(site: LocalScenario, mission: Mission) -> np.ndarray:
     return np.column_stack((np.atleast_1d(x), np.atleast_1d(y)))
 
 
+KEEP_REACHES = 3.0  # samples kept within this many reaches of the fence (see _samples)
+
+
 def _samples(xy: np.ndarray, near: Polygon, reach_m: float) -> np.ndarray:
+    """Every ``SAMPLE_M`` along the legs that come within ``reach_m`` of
+    ``near``, on the stretch of each leg within ``KEEP_REACHES`` reaches of
+    it (a 1,000 km lane that ends at a zone is not sampled to its far end).
+    A sample left out is at least three reaches from the fence and a kept
+    one within a reach and a step of it, so the least clearance (both models
+    agree to about 1 %) is always at a kept sample: the same point, the same
+    figure as sampling the whole leg."""
     segs = shapely.linestrings(np.stack([xy[:-1], xy[1:]], axis=1))
     close = np.flatnonzero(shapely.dwithin(segs, near, reach_m))
     if not len(close):
         return np.zeros((0, 2))
     a, b = xy[close], xy[close + 1]
     n = np.array([max(1, math.ceil(math.dist(p, q) / SAMPLE_M)) for p, q in zip(a, b, strict=True)])
-    # each close segment at n + 1 fractions k / n, in order: what
-    # np.linspace(0, 1, n + 1) gives (k * (1 / n), the last exactly 1)
-    seg = np.repeat(np.arange(len(close)), n + 1)
-    k = np.arange(len(seg)) - np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)
+    # the fractions of each close leg within KEEP_REACHES reaches of ``near``
+    cut = shapely.intersection(segs[close], near.buffer(KEEP_REACHES * reach_m, quad_segs=16))
+    xy_cut, at = shapely.get_coordinates(cut, return_index=True)
+    d = b - a
+    len2 = np.maximum((d**2).sum(1), 1e-300)
+    t_at = ((xy_cut - a[at]) * d[at]).sum(1) / len2[at]
+    t0 = np.full(len(close), np.inf)
+    t1 = np.full(len(close), -np.inf)
+    np.minimum.at(t0, at, t_at)
+    np.maximum.at(t1, at, t_at)
+    # k / n in [t0, t1] with a step's slack either side (rounding), within 0..n
+    k0 = np.where(t1 >= t0, np.clip(np.floor(t0 * n) - 1, 0, n), 0).astype(int)
+    k1 = np.where(t1 >= t0, np.clip(np.ceil(t1 * n) + 1, 0, n), n).astype(int)
+    count = k1 - k0 + 1
+    # each close segment at fractions k / n, k0..k1, in order: what
+    # np.linspace(0, 1, n + 1) gives there (k * (1 / n), the last exactly 1)
+    seg = np.repeat(np.arange(len(close)), count)
+    k = k0[seg] + np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count)
     t = k * (1.0 / n[seg])
     t[k == n[seg]] = 1.0
     return a[seg] + (b[seg] - a[seg]) * t[:, None]

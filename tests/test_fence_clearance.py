@@ -179,7 +179,7 @@ def test_polygon_gaps_and_samples_are_shapelys_and_linspaces(seed, spread_m):
     from shapely import affinity
     from shapely.geometry import Polygon, box
 
-    from sarmission.fence_clearance import SAMPLE_M, _polygon_gap, _samples
+    from sarmission.fence_clearance import KEEP_REACHES, SAMPLE_M, _polygon_gap, _samples
 
     rng = np.random.default_rng(seed)
     fence = affinity.rotate(box(-3000.0, -1200.0, 3000.0, 1200.0), rng.uniform(0, 90))
@@ -207,4 +207,46 @@ def test_polygon_gaps_and_samples_are_shapelys_and_linspaces(seed, spread_m):
         if hit
     ]
     got = _samples(xy, poly, 0.5 * spread_m)
-    assert np.array_equal(got, np.vstack(want) if want else np.zeros((0, 2)))
+    every = np.vstack(want) if want else np.zeros((0, 2))
+    # of those, in order, what lies near the fence: every sample within
+    # KEEP_REACHES reaches of it (less the buffer's chords), none beyond it
+    # but a step
+    reach = KEEP_REACHES * 0.5 * spread_m
+    kept = {tuple(p) for p in got}
+    in_got = np.array([tuple(p) in kept for p in every], dtype=bool)
+    assert np.array_equal(got, every[in_got])
+    far = shapely.distance(poly, shapely.points(every))
+    assert in_got[far <= 0.99 * reach].all()
+    assert (far[in_got] <= reach + 2 * SAMPLE_M).all()
+
+
+def test_clearances_are_those_of_legs_sampled_end_to_end(monkeypatch):
+    """A leg is sampled only near the fence: the worst clearance per fence
+    and model is the same figure at the same point as sampling every leg
+    from end to end (a long lane ending at a zone; the examples with zones)."""
+    import dataclasses
+
+    import sarmission.fence_clearance as fc
+
+    def clearances(plans):
+        return [
+            dataclasses.astuple(c)
+            for plan in plans
+            for r in plan.results
+            for m in r.missions
+            for c in fc.mission_clearances(plan.site, m)
+        ]
+
+    data = _scenario(48.0, -4.0, 400.0, "rectangle", 0.5, 0.5, 40.0, 2000.0, 25.0)
+    data["aircraft"] |= {"sensor_radius_km": 10.0, "min_turn_radius_km": 2.0}
+    plans = [plan_site(localize(parse_scenario(data, ROOT)), ["lanes"])]
+    plans += [plan_scenario(e, "lanes") for e in EXAMPLES if "zones" in e.read_text()]
+    near = clearances(plans)
+    calls = []
+    samples = fc._samples
+    monkeypatch.setattr(fc, "_samples", lambda *a: calls.append(len(samples(*a))) or samples(*a))
+    near_counts = (clearances(plans), list(calls))[1]
+    monkeypatch.setattr(fc, "KEEP_REACHES", 1e9)
+    calls.clear()
+    assert clearances(plans) == near
+    assert len(near) > 4 and sum(near_counts) < 0.5 * sum(calls)

@@ -42,6 +42,7 @@ from sarmission.transit import TransitGraph
 EXACT_LANES = 8
 TRIAL_WORK = 100_000  # LKH trials x nodes per run, beyond which the trials are capped
 MIN_TRIALS = 100
+DETOUR_BLOCK = 1 << 21  # pair-corner sums per block in _detours (16 MB a temporary)
 TWO_PI = 2.0 * math.pi
 
 
@@ -301,7 +302,13 @@ def _detours(graph: TransitGraph, pts: np.ndarray, blocked: np.ndarray) -> np.nd
                 got = _dijkstra(graph._adj, reach[b], BIG)
             corners.via[key] = got
         via[b] = got
-    total = np.min(reach[ii] + via[jj], axis=1)
+    # pairs x corners at a time: a 500-lane order round large zones has
+    # hundreds of thousands of blocked pairs, gigabytes at once
+    total = np.empty(len(ii))
+    step = max(1, DETOUR_BLOCK // k)
+    for lo in range(0, len(ii), step):
+        part = slice(lo, lo + step)
+        total[part] = np.min(reach[ii[part]] + via[jj[part]], axis=1)
     out[ii, jj] = np.where(total >= BIG, 1e12, total)
     return out
 

@@ -179,6 +179,10 @@ def test_lane_costs_round_zones_are_the_same_by_dijkstra_as_by_floyd_warshall(mo
     open_water = cost_matrix(lanes, (-1000.0, -1000.0), 220.0, None)
     assert (floyd > open_water + 1.0).sum() >= 8  # the zones do block joins
     np.testing.assert_allclose(dijkstra, floyd, rtol=1e-12, atol=1e-6)
+    # the blocked pairs summed a block at a time: the same costs, bit for bit
+    monkeypatch.setattr(lane_order, "DETOUR_BLOCK", 1)
+    graph = TransitGraph(zones, clearance_m=30.0)  # nothing kept from the calls above
+    assert np.array_equal(cost_matrix(lanes, (-1000.0, -1000.0), 220.0, graph), dijkstra)
 
 
 def test_one_lane_fewer_only_where_the_gaps_cost_less_than_the_lane():

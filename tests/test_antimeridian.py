@@ -107,3 +107,10 @@ search_altitude_m = 300
         if g["type"] in ("Polygon", "MultiPolygon"):
             assert shape(g).is_valid
     assert {"MultiLineString", "MultiPolygon"} <= kinds
+    # the cells across +-180 are cut too (their test is made for all cells at once)
+    cut_cells = [
+        f
+        for f in doc["features"]
+        if f["properties"]["kind"] == "cell" and f["geometry"]["type"] == "MultiPolygon"
+    ]
+    assert cut_cells

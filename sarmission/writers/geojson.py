@@ -138,8 +138,9 @@ def geojson_features(
             )
         )
     if grid is not None:
-        for ring, props in _cells(site, grid):
-            yield cut(feature({"type": "Polygon", "coordinates": [ring]}, **props))
+        for ring, props, crosses in _cells(site, grid):
+            cell = feature({"type": "Polygon", "coordinates": [ring]}, **props)
+            yield cut(cell) if crosses else cell  # a cell is cut only where it crosses
     if grid is not None and route is not None and len(route.cells) >= 1:
         centres = [grid.center(c) for c in route.cells]
         coords = lonlat(centres)
@@ -213,10 +214,11 @@ def geojson_features(
 
 
 def _cells(site: LocalScenario, grid: Grid):
-    """(ring, properties) of every cell that is searchable or touches the
-    area, in the order ix, then iy: the ring counter-clockwise from the
-    south-east corner as shapely's ``box`` gives it, every corner of every
-    cell in one transform (250,000 cells in seconds, not one Polygon each)."""
+    """(ring, properties, whether the ring crosses +-180) of every cell that
+    is searchable or touches the area, in the order ix, then iy: the ring
+    counter-clockwise from the south-east corner as shapely's ``box`` gives
+    it, every corner of every cell in one transform (250,000 cells in
+    seconds, not one Polygon each)."""
     size = grid.cell_size_m
     ix, iy = (a.ravel() for a in np.meshgrid(np.arange(grid.nx), np.arange(grid.ny), indexing="ij"))
     x0 = grid.origin_x_m + ix * size
@@ -234,11 +236,14 @@ def _cells(site: LocalScenario, grid: Grid):
     lons = [round(v, _DECIMALS) for v in np.atleast_1d(lon).tolist()]
     lats = [round(v, _DECIMALS) for v in np.atleast_1d(lat).tolist()]
     areas = grid.cell_area_m2[ix, iy].tolist()
+    # the antimeridian test of cut_geometry, for every ring at once
+    crossing = (np.abs(np.diff(np.reshape(lons, (-1, 5)), axis=1)) > 180.0).any(axis=1).tolist()
     for k, (i, j, sea) in enumerate(
         zip(ix.tolist(), iy.tolist(), searchable.tolist(), strict=True)
     ):
         ring = [[lons[5 * k + c], lats[5 * k + c]] for c in range(5)]
-        yield ring, {"kind": "cell", "ix": i, "iy": j, "searchable": sea, "area_m2": areas[k]}
+        props = {"kind": "cell", "ix": i, "iy": j, "searchable": sea, "area_m2": areas[k]}
+        yield ring, props, crossing[k]
 
 
 def write_geojson(

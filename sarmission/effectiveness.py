@@ -80,29 +80,15 @@ def _cell_boxes(grid: Grid) -> np.ndarray:
     return shapely.box(x0, y0, x0 + grid.cell_size_m, y0 + grid.cell_size_m)
 
 
-def water_area_m2(site: LocalScenario, grid: Grid) -> np.ndarray:
-    """Each cell's searchable water (area minus keep-outs), m^2, [nx, ny]: a
-    cell wholly inside it is its square, a cell across its edge cut exactly
-    (only those are intersected: on 250,000 cells, 0.3 s instead of 2.7)."""
-    boxes = _cell_boxes(grid)
-    region = searchable_region(site)
-    shapely.prepare(region)
-    inside = shapely.contains_properly(region, boxes)
-    water = np.where(inside, grid.cell_size_m**2, 0.0)
-    edge = ~inside & shapely.intersects(region, boxes)
-    water[edge] = shapely.area(shapely.intersection(boxes[edge], region))
-    return water
-
-
 def cell_poc(site: LocalScenario, grid: Grid) -> np.ndarray:
     """POC per cell, [nx, ny]: the scenario's POC map divided by its total
     (what lies off the searchable water is lost), or uniform over the water.
     ScenarioError when the map puts nothing on any cell."""
-    water = water_area_m2(site, grid)
+    water = grid.cell_area_m2  # each cell's searchable water (build_grid)
     poc_map = site.scenario.search.poc
     if poc_map is None:
         total = water.sum()
-        return water / total if total > 0 else water
+        return water / total if total > 0 else np.zeros_like(water)
     out = np.zeros((grid.nx, grid.ny))
     total = sum(a.poc for a in poc_map.areas) + sum(p.poc for p in poc_map.points)
     if poc_map.areas:
@@ -186,7 +172,7 @@ def effectiveness(
     coverage = np.zeros((grid.nx, grid.ny))
     np.add.at(coverage, (ix, iy), dc)
     pod_cells = pod(coverage)
-    water = water_area_m2(site, grid)
+    water = grid.cell_area_m2
     # POS(t): each sample raises its cell's POD from 1 - exp(-C_before) to 1 - exp(-C_after)
     flat = ix * grid.ny + iy
     order = np.argsort(flat, kind="stable")

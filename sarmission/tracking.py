@@ -175,8 +175,10 @@ def track_capacity(lengths: np.ndarray, step_m: float) -> int:
 @functools.cache
 def compiled(kernel: Callable) -> Callable:
     """``kernel`` compiled with numba (cached on disk beside the module; as it
-    is with NUMBA_DISABLE_JIT=1): the same arithmetic either way
-    (tests/test_tracking.py compares the two)."""
+    is with NUMBA_DISABLE_JIT=1): the same arithmetic either way. The
+    guidance models' leg kernels and flown J's row count
+    (:func:`sarmission.flown._count_rows`) are compiled by it; their tests
+    compare each with its plain Python."""
     from numba import njit
 
     return njit(cache=True, nogil=True)(kernel)
@@ -229,7 +231,7 @@ def _l1_leg(
     vx, vy = v * math.cos(psi), v * math.sin(psi)
     while steps < max_steps:
         if n >= cap:
-            return n, steps, x, y, psi, phi, 1
+            return n, steps, x, y, psi, phi, FULL
         # Cross track (left of track positive) and along track, from A.
         rx, ry = x - ax, y - ay
         xtrack = ux * ry - uy * rx
@@ -253,7 +255,7 @@ def _l1_leg(
                 k = min(int((settle_to - along) // step_m), max_steps - steps)
                 if k >= _SETTLED_MIN_STEPS:
                     if n + k > cap:
-                        return n, steps, x, y, psi, phi, 1
+                        return n, steps, x, y, psi, phi, FULL
                     n = lay_settled(bufs, n, k, along, step_m, leg, xtrack, abs(phi))
                     x, y = xs[n - 1], ys[n - 1]
                     steps += k
@@ -283,8 +285,8 @@ def _l1_leg(
         to_b = math.hypot(x - bx, y - by)
         past = ux * (x - bx) + uy * (y - by) >= 0.0
         if (not last and to_b <= accept) or past:
-            return n, steps, x, y, psi, phi, 0
-    return n, steps, x, y, psi, phi, 2
+            return n, steps, x, y, psi, phi, REACHED
+    return n, steps, x, y, psi, phi, OUT_OF_STEPS
 
 
 def predict_track(

@@ -62,7 +62,10 @@ import numpy as np
 
 from sarmission.tracking import (
     _SETTLED_MIN_STEPS,
+    FULL,
     G_MPS2,
+    OUT_OF_STEPS,
+    REACHED,
     SETTLED_ANGLE_RAD,
     SETTLED_XTRACK_M,
     PredictedTrack,
@@ -173,7 +176,7 @@ def _npfg_leg(
     bufs, leg = (xs, ys, banks, settled), (ax, ay, ux, uy)  # for lay_settled
     while steps < limit:
         if n >= cap:
-            return n, steps, x, y, psi, phi, roll_sp, 1
+            return n, steps, x, y, psi, phi, roll_sp, FULL
         rx, ry = x - ax, y - ay
         along = ux * rx + uy * ry
         xtrack = ux * ry - uy * rx  # left of the leg positive
@@ -200,7 +203,7 @@ def _npfg_leg(
                 k = min(int((settle_to - along) // step_m), max_steps - steps)
                 if k >= _SETTLED_MIN_STEPS:
                     if n + k > cap:
-                        return n, steps, x, y, psi, phi, roll_sp, 1
+                        return n, steps, x, y, psi, phi, roll_sp, FULL
                     n = lay_settled(bufs, n, k, along, step_m, leg, xtrack, abs(phi))
                     x, y = xs[n - 1], ys[n - 1]
                     steps += k
@@ -236,10 +239,10 @@ def _npfg_leg(
         steps += 1
         if last:
             if ux * (x - bx) + uy * (y - by) >= 0.0:
-                return n, steps, x, y, psi, phi, roll_sp, 0
+                return n, steps, x, y, psi, phi, roll_sp, REACHED
         elif math.hypot(x - bx, y - by) <= accept:
-            return n, steps, x, y, psi, phi, roll_sp, 0
-    return n, steps, x, y, psi, phi, roll_sp, 2
+            return n, steps, x, y, psi, phi, roll_sp, REACHED
+    return n, steps, x, y, psi, phi, roll_sp, OUT_OF_STEPS
 
 
 def predict_track(

@@ -18,10 +18,10 @@ time limit to tune, and installs as one wheel. For up to ``EXACT_LANES``
 lanes the order is exact (Held-Karp over lanes and directions) instead.
 
 LKH's trials per run default to the number of nodes, each trial about linear
-in it: beyond ``TRIAL_WORK`` nodes squared (about 300 lanes) the trials are
-capped at ``TRIAL_WORK`` / nodes. On the 500-lane order of a 1,000 x 1,000 km
-area that is 100 trials, 1.1 s instead of 6.5 s, and the same tour; up to 300
-lanes nothing changes.
+in it: beyond ``TRIAL_WORK`` nodes squared (316 nodes, about 160 lanes) the
+trials are capped at ``TRIAL_WORK`` / nodes. On the 500-lane order of a
+1,000 x 1,000 km area that is 100 trials, 1.1 s instead of 6.5 s, and the same
+tour; up to 316 nodes nothing changes.
 """
 
 from __future__ import annotations

@@ -18,8 +18,15 @@ from shapely.geometry.polygon import orient
 _DECIMALS = 9
 
 
+def crossing(lons: np.ndarray) -> np.ndarray:
+    """Per row of longitudes (a line or ring each; the last axis its
+    positions), whether an edge jumps by more than 180 degrees: where
+    :func:`cut_geometry` cuts."""
+    return (np.abs(np.diff(lons, axis=-1)) > 180.0).any(axis=-1)
+
+
 def _crosses(lons: np.ndarray) -> bool:
-    return lons.size > 1 and bool(np.any(np.abs(np.diff(lons)) > 180.0))
+    return lons.size > 1 and bool(crossing(lons))
 
 
 def cut_line(coords: list[list[float]]) -> list[list[list[float]]]:

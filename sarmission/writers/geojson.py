@@ -41,7 +41,7 @@ from shapely.geometry.polygon import orient
 from sarmission.coverage import mission_runs
 from sarmission.mission import has_position
 from sarmission.types import CellRoute, FlightPath, Grid, LocalScenario, Mission
-from sarmission.writers.antimeridian import cut_geometry
+from sarmission.writers.antimeridian import crossing, cut_geometry
 from sarmission.writers.atomic import atomic_open
 
 _DECIMALS = 9  # about 0.1 mm
@@ -236,14 +236,13 @@ def _cells(site: LocalScenario, grid: Grid):
     lons = [round(v, _DECIMALS) for v in np.atleast_1d(lon).tolist()]
     lats = [round(v, _DECIMALS) for v in np.atleast_1d(lat).tolist()]
     areas = grid.cell_area_m2[ix, iy].tolist()
-    # the antimeridian test of cut_geometry, for every ring at once
-    crossing = (np.abs(np.diff(np.reshape(lons, (-1, 5)), axis=1)) > 180.0).any(axis=1).tolist()
+    crosses = crossing(np.reshape(lons, (-1, 5))).tolist()  # cut_geometry's test, every ring
     for k, (i, j, sea) in enumerate(
         zip(ix.tolist(), iy.tolist(), searchable.tolist(), strict=True)
     ):
         ring = [[lons[5 * k + c], lats[5 * k + c]] for c in range(5)]
         props = {"kind": "cell", "ix": i, "iy": j, "searchable": sea, "area_m2": areas[k]}
-        yield ring, props, crossing[k]
+        yield ring, props, crosses[k]
 
 
 def write_geojson(

@@ -132,12 +132,44 @@ class _Nearest:
         j0, j1 = near[at], near[np.minimum(at + 1, len(sample) - 1)]
         self.px, self.py = px, py = track[:, 0], track[:, 1]
         self.bound = np.minimum(segment_m(px, py, a[j0], b[j0]), segment_m(px, py, a[j1], b[j1]))
+        self.far_m = _FAR_SEGMENTS * float(np.median(np.hypot(*(b - a).T)))
 
     def exact(self, idx: np.ndarray) -> np.ndarray:
-        """The distances of the track points ``idx`` from the plan."""
+        """The distances of the track points ``idx`` from the plan: through
+        the segments whose boxes come within a point's bound, a chunk of
+        points at a time (about _MAX_PAIRS point-segment pairs: a track on a
+        plan that crosses itself densely, a UAV mission of thousands of bulb
+        turns, meets hundreds of segments a point), or, for a point whose
+        bound is beyond _FAR_SEGMENTS median segment lengths, the tree's
+        nearest segment. GEOS measures that one as segment_m does: the same
+        figures."""
+        out = np.empty(len(idx))
+        far = self.bound[idx] > self.far_m
+        if far.any():
+            pts = shapely.points(self.px[idx[far]], self.py[idx[far]])
+            out[far] = self.tree.query_nearest(pts, return_distance=True, all_matches=False)[1]
+        near = np.flatnonzero(~far)
+        start, size = 0, _FIRST_CHUNK
+        while start < len(near):
+            part = near[start : start + size]
+            got, pairs = self._boxed(idx[part], len(part) > 1)
+            if got is None:  # too many pairs at once: a smaller chunk
+                size = max(1, int(len(part) * _MAX_PAIRS / pairs / 2))
+                continue
+            out[part] = got
+            start += len(part)
+            size = max(1, min(2 * size, int(len(part) * _MAX_PAIRS / max(pairs, 1))))
+        return out
+
+    def _boxed(self, idx: np.ndarray, may_refuse: bool) -> tuple[np.ndarray | None, int]:
+        """The distances of the points ``idx`` through the segments within
+        their bounds, and the number of point-segment pairs; None instead of
+        the distances when ``may_refuse`` and the pairs exceed _MAX_PAIRS."""
         a, b = self.a, self.b
         px, py, bound = self.px[idx], self.py[idx], self.bound[idx]
         point, seg = self.tree.query(shapely.box(px - bound, py - bound, px + bound, py + bound))
+        if may_refuse and len(point) > _MAX_PAIRS:
+            return None, len(point)
         out = bound.copy()
         if len(point):
             if (np.diff(point) < 0).any():
@@ -147,12 +179,19 @@ class _Nearest:
             first = np.flatnonzero(np.r_[True, point[1:] != point[:-1]])
             owner = point[first]
             out[owner] = np.minimum(out[owner], np.minimum.reduceat(d, first))
-        return out
+        return out, len(point)
 
 
 # Track points measured exactly at first by crosstrack_max_m (doubling after).
 _MAX_FIRST_BATCH = 256
 _SAMPLE_EVERY = 16
+# A point further off than this many median segment lengths is measured to
+# the tree's nearest segment instead of to every segment within its bound.
+_FAR_SEGMENTS = 4.0
+# Point-segment pairs measured at once by _Nearest.exact (each pair's
+# temporaries are about 200 bytes), and the points of its first chunk.
+_MAX_PAIRS = 2**20
+_FIRST_CHUNK = 1024
 
 
 def segment_m(px: np.ndarray, py: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

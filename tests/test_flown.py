@@ -244,7 +244,8 @@ def test_at_the_coarsest_spacing_areas_stay_within_a_thousandth_of_the_area():
 def test_the_compiled_row_count_is_the_plain_one_and_a_brute_force_count(seed, n, h):
     """Per lattice point, the pieces within r (points where a = b) counted by
     the compiled kernel, by the same code as plain Python, and by putting
-    every point of the lattice to the exact distance test: all three equal."""
+    every point of the lattice to the exact distance test: all three equal
+    (but at distance r itself, to rounding)."""
     from sarmission.flown import _count_rows, row_shifts
     from sarmission.tracking import compiled
 
@@ -270,11 +271,16 @@ def test_the_compiled_row_count_is_the_plain_one_and_a_brute_force_count(seed, n
     ii, jj = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
     pu = u0 + (ii + shift[jj]) * h
     pv = v0 + (jj + 0.5) * h
-    brute = np.zeros((nu, nv), np.int32)
+    # a point at r itself (a row exactly r beside a piece along the rows) is
+    # counted or not by rounding: brute force brackets it
+    inner = np.zeros((nu, nv), np.int32)
+    outer = np.zeros((nu, nv), np.int32)
     for (au, av), (bu, bv) in zip(a, b, strict=True):
         du, dv = bu - au, bv - av
         t = np.clip(((pu - au) * du + (pv - av) * dv) / max(du * du + dv * dv, 1e-300), 0, 1)
-        brute += ((pu - au - t * du) ** 2 + (pv - av - t * dv) ** 2 <= r * r).astype(np.int32)
+        d2 = (pu - au - t * du) ** 2 + (pv - av - t * dv) ** 2
+        inner += (d2 < r * r * (1.0 - 1e-9)).astype(np.int32)
+        outer += (d2 <= r * r * (1.0 + 1e-9)).astype(np.int32)
     assert np.array_equal(fast, plain)
-    assert np.array_equal(fast.reshape(nu, nv), brute)
-    assert brute.any()
+    assert (inner <= fast.reshape(nu, nv)).all() and (fast.reshape(nu, nv) <= outer).all()
+    assert inner.any()

@@ -21,7 +21,14 @@ file sets no guidance. Next the guidance candidates on those same missions
 radius (the shortest flight first), then heading step and guidance setting,
 keeping the first that meets both bounds (when it needs several sorties,
 the other heading steps of its radius are tried too and the one with the
-fewest sorties kept: a split costs whole transits out and home). The
+fewest sorties kept: a split costs whole transits out and home). The radii
+are a coarse ladder (TURN_RADIUS_FACTORS); once one of them keeps both bounds
+in one sortie, the radii between it and the ladder's one below it are
+bisected on a grid of REFINE_FACTOR_STEP for the smallest that keeps them
+too, with REFINE_SPARE_M to spare for the model's error at radii the
+aircraft barely holds (uav_sitl: 1.3 r_min is 36 m off at the take-off's
+reversal of bank, 1.5 is within, 1.4 is 19 m off and flies 6 % less: each
+search turn is a bulb there). The
 candidates fly the legs at transit speed (take-off to the search, the search
 to the landing, a split mission's sorties out and home) at the radius the
 predicted aircraft holds at that speed and the roll limit
@@ -118,6 +125,15 @@ ARDUPLANE_NAVL1_PERIOD_S = 17.0
 ARDUPLANE_WP_RADIUS_M = 90.0
 
 TURN_RADIUS_FACTORS = (1.0, 1.15, 1.3, 1.5, 1.75, 2.0)
+# Once a factor of the ladder keeps both bounds in one sortie, the factors
+# between it and the one below it that did not are bisected on this grid: the
+# ladder's steps are 3-5 of it (uav_sitl: 1.5 kept, 1.3 not; 1.35 keeps both).
+REFINE_FACTOR_STEP = 0.05
+# A refined radius must keep its predicted track this much inside the
+# tolerance (at most a fifth of it): the radii it finds are the ones the
+# aircraft barely holds, where SITL flew 2-3 m beyond the model (uav_sitl at
+# 1.35 r_min: predicted 23.2 m, flown 26.1 m against the 25 m tolerance).
+REFINE_SPARE_M = 5.0
 HEADING_STEPS_DEG = (15.0, 20.0)
 # (NAVL1_PERIOD, WP_RADIUS), best first on SITL's plane: a short L1 distance
 # holds the arcs, and a waypoint accepted a little early rounds each corner.
@@ -560,7 +576,64 @@ def choose_tracking(
     # the other heading steps of its radius are tried: one with fewer sorties
     # (coarser arcs, fewer items) saves whole transits out and home.
     split_pass = None  # (sorties, plan, site, path, missions)
+
+    # a refined radius is kept with the model's error to spare (REFINE_SPARE_M)
+    refine_bound = tolerance - min(REFINE_SPARE_M, 0.2 * tolerance)
+
+    def within_bounds(factor: float, step: float, candidate) -> TrackingPlan | None:
+        """The first guidance setting that keeps ``candidate`` (one sortie)
+        within the refinement's bound and the zone buffer, as the search
+        tries them; None when none does."""
+        nonlocal worst_first
+        tuned, _, items = candidate
+        if len(items) != 1:
+            return None
+        px4 = settings.firmware is Firmware.PX4
+        for k, (period, accept) in enumerate(
+            PX4_GUIDANCE_CANDIDATES if px4 else GUIDANCE_CANDIDATES
+        ):
+            l1 = _guidance(settings.firmware, period, accept, roll)
+            over = 2.0 * tolerance if k == 0 else refine_bound
+            got, worst_first = _predicted(site, items, l1, _Cut(over, over), worst_first)
+            if got is None:
+                if k == 0:
+                    break  # beyond twice the tolerance with the best guess
+                continue
+            check, clearance = got
+            if check.crosstrack_max_m <= refine_bound and clearance >= buffer:
+                return TrackingPlan(
+                    l1, factor, step, check, clearance, True, tolerance, buffer, room
+                )
+            if k == 0 and check.crosstrack_max_m > 2.0 * tolerance:
+                break
+        return None
+
+    def refined(below: float | None, factor: float, found: tuple):
+        """``found`` (a plan within both bounds in one sortie at ``factor``),
+        or one at a smaller factor: the factors between ``below`` (the
+        ladder's one below, which did not keep them) and ``factor`` bisected
+        on REFINE_FACTOR_STEP, each with the heading steps in order."""
+        if below is None:
+            return found
+        lo, hi = round(below / REFINE_FACTOR_STEP), round(factor / REFINE_FACTOR_STEP)
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            at = round(mid * REFINE_FACTOR_STEP, 6)
+            for step in HEADING_STEPS_DEG:
+                candidate = built(at, step, room, transit_m)
+                plan = None if candidate is None else within_bounds(at, step, candidate)
+                if plan is not None:
+                    found, hi = (plan, *candidate), mid
+                    break
+            else:
+                lo = mid
+        return found
+
+    below = None  # the ladder's factor below the one being tried
+    trying = settings.turn_radius_factor
     for factor, step, candidate, at_room, before in candidates():
+        if factor != trying:
+            below, trying = trying, factor
         if candidate is None:
             continue
         if split_pass is not None and factor != split_pass[1].turn_radius_factor:
@@ -607,7 +680,7 @@ def choose_tracking(
                     best = (xtrack, plan, tuned, built_path, items)
                 if xtrack <= tolerance:
                     if len(items) == 1:
-                        return plan, tuned, built_path, items
+                        return refined(below, factor, (plan, tuned, built_path, items))
                     if split_pass is None or len(items) < split_pass[0]:
                         split_pass = (len(items), plan, tuned, built_path, items)
                     passed = True

@@ -27,6 +27,8 @@ from sarmission.tracking_px4 import predict_track as predict_track_px4
 from sarmission.trackplan import (
     GUIDANCE_CANDIDATES,
     HEADING_STEPS_DEG,
+    REFINE_FACTOR_STEP,
+    REFINE_SPARE_M,
     TURN_RADIUS_FACTORS,
     airframe_roll_limit_deg,
     guidance_roll_limit_deg,
@@ -226,36 +228,67 @@ def _exhaustive_choice(site, build):
     arcs and every (factor, step) of the search, each with the guidance
     settings in order (the first one beyond twice the tolerance goes on to the
     next candidate); the first within both bounds, else the smallest
-    cross-track that clears the zones. For a plan that clears the zones itself
-    (no room beside them)."""
+    cross-track that clears the zones. A first within both bounds in one
+    sortie at a factor of the ladder above another one tried is then bisected
+    against that one on REFINE_FACTOR_STEP: the smallest factor found within
+    the tolerance less REFINE_SPARE_M and the buffer in one sortie. For a plan that clears the zones itself (no room
+    beside them)."""
     tolerance, buffer = track_tolerance_m(site), zone_buffer_m(site)
     settings = site.scenario.mission
     own = (settings.turn_radius_factor, settings.heading_step_deg)
     _, missions = build(site, 0.0)
     default = scenario_tracking(site, missions, tolerance, buffer)
     assert default.clearance_m >= buffer  # the rule written out here: no room needed
-    tried = [(default.predicted_xtrack_m, default.clearance_m, own, default.l1, missions)]
-    arcs = [own] + [(f, s) for f in TURN_RADIUS_FACTORS if f >= own[0] for s in HEADING_STEPS_DEG]
     roll = guidance_roll_limit_deg(site)
-    for n, (factor, step) in enumerate(arcs):
-        # the search's candidates fly their legs at transit speed at the radius it holds
-        transit = None if n == 0 else transit_turn_radius_m(site, roll)
+    transit = transit_turn_radius_m(site, roll)
+
+    def flown(factor, step, transit_m):
+        """Every guidance setting's (xtrack, clearance, arcs, l1, missions) as tried."""
         try:
-            _, items = build(with_arcs(site, factor, step, transit), 0.0)
+            _, items = build(with_arcs(site, factor, step, transit_m), 0.0)
         except PlanningError:
-            continue
+            return []
+        out = []
         for k, (period, accept) in enumerate(GUIDANCE_CANDIDATES):
             l1 = L1Settings(period, wp_radius_m=accept, roll_limit_deg=roll)
-            flown = [predict_mission(site, m, l1) for m in items]
-            xtrack = max(check.crosstrack_max_m for _, check, _ in flown)
-            clearance = min(c for _, _, c in flown)
-            tried.append((xtrack, clearance, (factor, step), l1, list(items)))
+            got = [predict_mission(site, m, l1) for m in items]
+            xtrack = max(check.crosstrack_max_m for _, check, _ in got)
+            clearance = min(c for _, _, c in got)
+            out.append((xtrack, clearance, (factor, step), l1, list(items)))
             if k == 0 and xtrack > 2.0 * tolerance:
                 break
-    for t in tried:
-        if t[0] <= tolerance and t[1] >= buffer:
-            return t
-    return min((t for t in tried if t[1] >= buffer), key=lambda t: t[0])
+        return out
+
+    def within(t):
+        return t[0] <= tolerance and t[1] >= buffer
+
+    tried = [(default.predicted_xtrack_m, default.clearance_m, own, default.l1, missions)]
+    tried += flown(*own, None)  # the own arcs keep the legs as the scenario sets them
+    factors = [own[0]] + [f for f in TURN_RADIUS_FACTORS if f > own[0]]
+    for factor in factors:
+        for step in HEADING_STEPS_DEG:
+            if (factor, step) != own:
+                tried += flown(factor, step, transit)
+    first = next((t for t in tried if within(t)), None)
+    if first is None:
+        return min((t for t in tried if t[1] >= buffer), key=lambda t: t[0])
+    factor = first[2][0]
+    if first[2] == own or factor == own[0] or len(first[4]) != 1:
+        return first
+    bound = tolerance - min(REFINE_SPARE_M, 0.2 * tolerance)  # the model's error to spare
+    lo = round(factors[factors.index(factor) - 1] / REFINE_FACTOR_STEP)
+    hi = round(factor / REFINE_FACTOR_STEP)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        for step in HEADING_STEPS_DEG:
+            tried_mid = flown(round(mid * REFINE_FACTOR_STEP, 6), step, transit)
+            t = next((t for t in tried_mid if t[0] <= bound and t[1] >= buffer), None)
+            if t is not None and len(t[4]) == 1:
+                first, hi = t, mid
+                break
+        else:
+            lo = mid
+    return first
 
 
 @pytest.mark.parametrize(
@@ -320,16 +353,22 @@ def test_a_prediction_stopped_at_a_waypoint_is_the_start_of_the_whole_one(firmwa
 
 
 def test_a_split_within_bounds_gives_way_to_a_coarser_step_that_fits_one_sortie():
-    # uav_sitl at 1.5 r_min: 15 degree arcs need 108 items, 20 degree ones 87.
-    # With room for 100, the 15 degree plan is two sorties (a second take-off,
-    # transit and landing); the 20 degree one keeps both bounds in one.
+    # uav_sitl with room for 100 items: the 15 degree arcs of the radius the
+    # ladder first keeps both bounds at need more, so that plan is two
+    # sorties (a second take-off, transit and landing); the 20 degree arcs of
+    # that radius keep both bounds in one, and the radius is then refined
+    # below it with the sortie kept whole
     site = localize(load_scenario(UAV))
     settings = dataclasses.replace(site.scenario.mission, max_items=100, split=True)
     site = dataclasses.replace(site, scenario=dataclasses.replace(site.scenario, mission=settings))
-    r = plan_site(site, ["lanes"]).results[0]
+    _, calls, r = _captured_build(site, "lanes")
     assert r.tracking.within_bounds
-    assert len(r.missions) == 1
-    assert (r.tracking.turn_radius_factor, r.tracking.heading_step_deg) == (1.5, 20.0)
+    assert len(r.missions) == 1 and len(r.missions[0].items) <= 100
+    assert r.tracking.heading_step_deg == 20.0
+    # the ladder's radius (1.5) at 15 degrees is built, and something below it after it
+    k = calls.index((1.5, 15.0, 0.0))
+    assert any(f < 1.5 for f, _, _ in calls[k + 1 :])
+    assert r.tracking.turn_radius_factor <= 1.5
 
 
 UAV_TWO_ZONES = ROOT / "tests" / "data" / "uav_two_zones.toml"

@@ -103,16 +103,24 @@ def test_planned_polyline_of_a_mission_runs_from_the_airport_back_to_it():
     st.integers(0, 2**32 - 1),
     st.integers(2, 400),
     st.integers(1, 3000),
-    st.sampled_from([1.0, 20.0, 300.0]),
+    st.sampled_from([1.0, 20.0, 300.0, 5000.0]),
 )
 def test_the_largest_crosstrack_is_the_largest_of_every_points(seed, n_plan, n_track, spread_m):
     # crosstrack_max_m measures only the points whose bound could beat the
-    # largest found: the same figure as measuring every point
+    # largest found: the same figure as measuring every point; each point as
+    # GEOS measures it, near ones against the segments within their bound,
+    # far ones (beyond a few segment lengths) to the tree's nearest segment
+    import shapely
+    from shapely.geometry import LineString
+
     rng = np.random.default_rng(seed)
     planned = np.cumsum(rng.normal(0.0, 200.0, (n_plan, 2)), axis=0)
     along = planned[rng.integers(0, n_plan, n_track)]
     track = along + rng.normal(0.0, spread_m, (n_track, 2))
-    assert crosstrack_max_m(planned, track) == float(crosstrack_m(planned, track).max())
+    xt = crosstrack_m(planned, track)
+    assert crosstrack_max_m(planned, track) == float(xt.max())
+    want = shapely.distance(LineString(planned), shapely.points(track))
+    np.testing.assert_allclose(xt, want, rtol=1e-12, atol=1e-9)
     on_plan = rng.random(n_track) < 0.5
     assert track_crosstrack_max_m(planned, track, on_plan) == float(
         track_crosstrack_m(planned, track, on_plan).max()
@@ -144,29 +152,16 @@ def test_the_largest_crosstrack_of_a_predicted_uav_sortie():
         assert track_crosstrack_max_m(xy, track.xy, track.settled) == float(full.max()) > 10.0
 
 
-@settings(max_examples=40, deadline=None)
-@given(
-    st.integers(0, 2**32 - 1),
-    st.integers(3, 300),
-    st.integers(1, 2000),
-    st.sampled_from([5.0, 300.0, 5000.0]),
-)
-def test_the_crosstrack_is_shapelys_distance_near_and_far_from_the_plan(
-    seed, n_plan, n_track, spread_m
-):
-    # near points are measured against the segments within their bound, far
-    # ones (beyond a few segment lengths) against the tree's nearest segment:
-    # both the figures GEOS gives
-    import shapely
-    from shapely.geometry import LineString
+def _crosstrack_and_peak_bytes(planned, track):
+    """crosstrack_m and the most memory (bytes) traced while it ran."""
+    import tracemalloc
 
-    rng = np.random.default_rng(seed)
-    planned = np.cumsum(rng.normal(0.0, 100.0, (n_plan, 2)), axis=0)
-    along = planned[rng.integers(0, n_plan, n_track)]
-    track = along + rng.normal(0.0, spread_m, (n_track, 2))
-    want = shapely.distance(LineString(planned), shapely.points(track))
-    np.testing.assert_allclose(crosstrack_m(planned, track), want, rtol=1e-12, atol=1e-9)
-    assert math.isclose(crosstrack_max_m(planned, track), want.max(), rel_tol=1e-12)
+    tracemalloc.start()
+    try:
+        xt = crosstrack_m(planned, track)
+        return xt, tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
 
 
 def test_a_track_far_off_a_dense_plan_is_measured_in_little_memory():
@@ -174,20 +169,13 @@ def test_a_track_far_off_a_dense_plan_is_measured_in_little_memory():
     # point's bound box used to hold most of the segments, points x segments
     # pairs at once (a predicted track far off a 6,300-item UAV mission asked
     # for gigabytes); far points now go to the tree's nearest segment
-    import tracemalloc
-
     lanes = np.arange(3000) * 20.0
     planned = np.zeros((6000, 2))
     planned[0::2, 0] = planned[1::2, 0] = lanes
     planned[0::4, 1] = planned[3::4, 1] = 0.0
     planned[1::4, 1] = planned[2::4, 1] = 300.0
     track = np.c_[np.linspace(0.0, 60000.0, 40000), np.full(40000, 3300.0)]
-    tracemalloc.start()
-    try:
-        xt = crosstrack_m(planned, track)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+    xt, peak = _crosstrack_and_peak_bytes(planned, track)
     assert peak < 100 * 2**20, peak
     inner = (track[:, 0] > 100) & (track[:, 0] < 59000)
     np.testing.assert_allclose(xt[inner], 3000.0, rtol=1e-4)  # within 10 m of a lane across
@@ -199,8 +187,6 @@ def test_a_track_along_a_plan_that_crosses_itself_densely_is_measured_in_little_
     # all the pairs were measured at once (12 GB for 40,000 points; a
     # 6,300-item paper-dp mission on bench/scenarios/uav_concave.toml asked
     # for more than 16 GB); now a chunk of about a million pairs at a time
-    import tracemalloc
-
     import shapely
     from shapely.geometry import LineString
 
@@ -209,12 +195,7 @@ def test_a_track_along_a_plan_that_crosses_itself_densely_is_measured_in_little_
     planned = np.cumsum(60.0 * np.c_[np.cos(heading), np.sin(heading)], axis=0)
     planned = np.abs((planned + 1000.0) % 4000.0 - 2000.0)
     track = planned[rng.integers(0, len(planned), 10000)] + rng.normal(0.0, 150.0, (10000, 2))
-    tracemalloc.start()
-    try:
-        xt = crosstrack_m(planned, track)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+    xt, peak = _crosstrack_and_peak_bytes(planned, track)
     assert peak < 150 * 2**20, peak
     want = shapely.distance(LineString(planned), shapely.points(track))
     np.testing.assert_allclose(xt, want, rtol=1e-12, atol=1e-9)

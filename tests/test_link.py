@@ -11,6 +11,7 @@ import os
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -425,8 +426,30 @@ def test_vehicle_exits_cleanly_on_ctrl_c():
 
     vehicle = Vehicle("px4")
     vehicle.proc.send_signal(signal.SIGINT)
-    assert vehicle.proc.wait(timeout=10) == 0
+    try:
+        rc = vehicle.proc.wait(timeout=10)
+    finally:
+        vehicle.proc.kill()
+    assert rc == 0, vehicle.proc.stderr.read()
     vehicle.stop()
+
+
+def test_a_vehicle_whose_link_will_not_shut_down_still_exits_on_ctrl_c(monkeypatch, capsys):
+    # the teardown is bounded: a stop() that never returns (MAVSDK's threads
+    # stuck) leaves the process after STOP_TIMEOUT_S with status 0 and a warning
+    from cli import vehicle_cmd
+
+    exits = []
+    monkeypatch.setattr(vehicle_cmd.os, "_exit", exits.append)
+
+    class Stuck:
+        def stop(self):
+            threading.Event().wait(2.0)
+
+    started = time.monotonic()
+    vehicle_cmd._stop_within(Stuck(), 0.3)
+    assert exits == [0] and time.monotonic() - started < 5.0
+    assert "did not shut down within 0.3 s" in capsys.readouterr().err
 
 
 def test_cli_upload_plans_a_scenario(capsys):

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import os
 import queue
 import signal
 import sys
-import threading
 
 from sarmission.types import Firmware
 from sarmission.vehicle import DEFAULT_LISTEN_URL, StandInVehicle
@@ -79,37 +77,9 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        _stop_within(vehicle, STOP_TIMEOUT_S)
+        vehicle.stop()
         signal.signal(signal.SIGTERM, previous)
     return 0
-
-
-# How long Ctrl-C or SIGTERM waits for the MAVLink link to shut down.
-STOP_TIMEOUT_S = 5.0
-
-
-def _stop_within(vehicle: StandInVehicle, timeout_s: float) -> None:
-    """``vehicle.stop()``, but the process exits (status 0, a warning on
-    stderr) if the link's teardown does not return within ``timeout_s``: a
-    stand-in asked to stop must stop, whatever MAVSDK's threads are doing."""
-    done = threading.Event()
-
-    def stop() -> None:
-        try:
-            vehicle.stop()
-        finally:
-            done.set()
-
-    threading.Thread(target=stop, name="stand-in stop", daemon=True).start()
-    if not done.wait(timeout_s):
-        print(
-            f"sarmission: warning: the MAVLink link did not shut down within {timeout_s:g} s; "
-            "exiting without it",
-            file=sys.stderr,
-            flush=True,
-        )
-        sys.stdout.flush()
-        os._exit(0)
 
 
 def main(argv: list[str] | None = None) -> int:

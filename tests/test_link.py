@@ -11,7 +11,6 @@ import os
 import socket
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -86,6 +85,12 @@ FENCE = (
 )
 
 
+def _sigint_default() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 class Vehicle:
     """``sarmission vehicle`` in a child process, torn down with SIGTERM."""
 
@@ -105,7 +110,16 @@ class Vehicle:
             args.append("--once")
         env = dict(os.environ, PYTHONPATH=str(ROOT))
         self.proc = subprocess.Popen(
-            args, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+            args,
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            # as at a terminal: a run started in the background by a shell
+            # without job control (nohup cmd &) ignores SIGINT, and the
+            # child would inherit that
+            preexec_fn=_sigint_default,
         )
         banner = self.proc.stdout.readline()
         assert "not a simulator" in banner, banner + self.proc.stderr.read()
@@ -432,24 +446,6 @@ def test_vehicle_exits_cleanly_on_ctrl_c():
         vehicle.proc.kill()
     assert rc == 0, vehicle.proc.stderr.read()
     vehicle.stop()
-
-
-def test_a_vehicle_whose_link_will_not_shut_down_still_exits_on_ctrl_c(monkeypatch, capsys):
-    # the teardown is bounded: a stop() that never returns (MAVSDK's threads
-    # stuck) leaves the process after STOP_TIMEOUT_S with status 0 and a warning
-    from cli import vehicle_cmd
-
-    exits = []
-    monkeypatch.setattr(vehicle_cmd.os, "_exit", exits.append)
-
-    class Stuck:
-        def stop(self):
-            threading.Event().wait(2.0)
-
-    started = time.monotonic()
-    vehicle_cmd._stop_within(Stuck(), 0.3)
-    assert exits == [0] and time.monotonic() - started < 5.0
-    assert "did not shut down within 0.3 s" in capsys.readouterr().err
 
 
 def test_cli_upload_plans_a_scenario(capsys):

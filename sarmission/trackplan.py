@@ -580,7 +580,7 @@ def choose_tracking(
     # a refined radius is kept with the model's error to spare (REFINE_SPARE_M)
     refine_bound = tolerance - min(REFINE_SPARE_M, 0.2 * tolerance)
 
-    def within_bounds(factor: float, step: float, candidate) -> TrackingPlan | None:
+    def refined_pass(factor: float, step: float, candidate) -> TrackingPlan | None:
         """The first guidance setting that keeps ``candidate`` (one sortie)
         within the refinement's bound and the zone buffer, as the search
         tries them; None when none does."""
@@ -599,13 +599,12 @@ def choose_tracking(
                 if k == 0:
                     break  # beyond twice the tolerance with the best guess
                 continue
+            # a prediction that went beyond ``over`` was cut off (None above)
             check, clearance = got
             if check.crosstrack_max_m <= refine_bound and clearance >= buffer:
                 return TrackingPlan(
                     l1, factor, step, check, clearance, True, tolerance, buffer, room
                 )
-            if k == 0 and check.crosstrack_max_m > 2.0 * tolerance:
-                break
         return None
 
     def refined(below: float | None, factor: float, found: tuple):
@@ -621,7 +620,7 @@ def choose_tracking(
             at = round(mid * REFINE_FACTOR_STEP, 6)
             for step in HEADING_STEPS_DEG:
                 candidate = built(at, step, room, transit_m)
-                plan = None if candidate is None else within_bounds(at, step, candidate)
+                plan = None if candidate is None else refined_pass(at, step, candidate)
                 if plan is not None:
                     found, hi = (plan, *candidate), mid
                     break

@@ -152,7 +152,7 @@ class _Nearest:
         start, size = 0, _FIRST_CHUNK
         while start < len(near):
             part = near[start : start + size]
-            got, pairs = self._boxed(idx[part], len(part) > 1)
+            got, pairs = self._boxed(idx[part])
             if got is None:  # too many pairs at once: a smaller chunk
                 size = max(1, int(len(part) * _MAX_PAIRS / pairs / 2))
                 continue
@@ -161,14 +161,15 @@ class _Nearest:
             size = max(1, min(2 * size, int(len(part) * _MAX_PAIRS / max(pairs, 1))))
         return out
 
-    def _boxed(self, idx: np.ndarray, may_refuse: bool) -> tuple[np.ndarray | None, int]:
+    def _boxed(self, idx: np.ndarray) -> tuple[np.ndarray | None, int]:
         """The distances of the points ``idx`` through the segments within
         their bounds, and the number of point-segment pairs; None instead of
-        the distances when ``may_refuse`` and the pairs exceed _MAX_PAIRS."""
+        the distances when the pairs exceed _MAX_PAIRS and there is more than
+        one point (a smaller chunk would do)."""
         a, b = self.a, self.b
         px, py, bound = self.px[idx], self.py[idx], self.bound[idx]
         point, seg = self.tree.query(shapely.box(px - bound, py - bound, px + bound, py + bound))
-        if may_refuse and len(point) > _MAX_PAIRS:
+        if len(idx) > 1 and len(point) > _MAX_PAIRS:
             return None, len(point)
         out = bound.copy()
         if len(point):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -86,8 +87,6 @@ FENCE = (
 
 
 def _sigint_default() -> None:
-    import signal
-
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
@@ -436,8 +435,6 @@ def test_link_dies_mid_upload(ardupilot):
 
 
 def test_vehicle_exits_cleanly_on_ctrl_c():
-    import signal
-
     vehicle = Vehicle("px4")
     vehicle.proc.send_signal(signal.SIGINT)
     try:

@@ -55,6 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 from pymavlink.dialects.v20 import common as mavlink
+from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from sarmission.coverage import mission_search_lines, searchable_region
@@ -97,6 +98,39 @@ class PassRaster:
         c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
         cx, cy = self.center_xy
         return np.stack([cx + u * c - v * s, cy + u * s + v * c], axis=1)
+
+    def pockets(self, mask: np.ndarray) -> list[Polygon]:
+        """The points where ``mask`` holds as pockets (local metres), largest
+        first: each run of points along a row drawn as a box 1.5 spacings
+        across, so that points within 1.5 spacings of each other are one
+        pocket (a row's neighbours in the next row are within 1.12)."""
+        m = np.zeros((mask.shape[0] + 2, mask.shape[1]), dtype=np.int8)
+        m[1:-1] = mask
+        step = np.diff(m, axis=0)  # along each row (axis 0 is i)
+        i0, j0 = np.nonzero(step == 1)
+        i1, j1 = np.nonzero(step == -1)
+        if len(i0) == 0:
+            return []
+        # runs start and end in the same row order
+        o0, o1 = np.lexsort((i0, j0)), np.lexsort((i1, j1))
+        i0, j, i1 = i0[o0], j0[o0], i1[o1] - 1
+        h, half = self.spacing_m, 0.75 * self.spacing_m
+        u_lo = self.u0_m + (i0 + self.row_shift[j]) * h - half
+        u_hi = self.u0_m + (i1 + self.row_shift[j]) * h + half
+        v = self.v0_m + (j + 0.5) * h
+        merged = shapely.union_all(shapely.box(u_lo, v - half, u_hi, v + half))
+        c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
+        cx, cy = self.center_xy
+        back = shapely.transform(
+            merged,
+            lambda uv: np.stack(
+                [cx + uv[:, 0] * c - uv[:, 1] * s, cy + uv[:, 0] * s + uv[:, 1] * c], axis=1
+            ),
+        )
+        parts = list(getattr(back, "geoms", [back]))
+        return sorted(
+            (p for p in parts if isinstance(p, Polygon) and p.area > 0.0), key=lambda p: -p.area
+        )
 
 
 @dataclass(frozen=True, eq=False)

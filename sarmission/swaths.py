@@ -348,6 +348,63 @@ def unswept(region: BaseGeometry, lanes: list[Swath], r_s: float) -> BaseGeometr
     return left.buffer(-opening).buffer(opening).intersection(left)
 
 
+def covering_lanes(poly: BaseGeometry, angle_rad: float, r_s: float, part: int) -> list[Swath]:
+    """The shortest lanes at ``angle_rad`` whose r_s sweeps cover ``poly``, in
+    strips of equal width d = H / n <= 2 r_s across (H: its extent across).
+
+    A lane's sweep (a capsule) is convex, so it covers a strip's piece exactly
+    when it covers the corners of the piece's convex hull: along its strip's
+    centre line v = c, the lane runs from ``min(u_i + e_i)`` to ``max(u_i -
+    e_i)`` over those corners (u_i along it, e_i = sqrt(r_s^2 - (v_i - c)^2)),
+    and is a point where that interval is empty (a piece a disc covers). For a
+    pocket whose far corners lie near the centre line (a wedge beside a zone)
+    this is shorter than :func:`strip_lanes`, which shortens every lane by the
+    worst case e at the strip's edge."""
+    if poly.is_empty or poly.area <= 0.0:
+        return []
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    hull = np.asarray(poly.convex_hull.exterior.coords)
+    turned = np.stack([hull[:, 0] * c + hull[:, 1] * s, -hull[:, 0] * s + hull[:, 1] * c], axis=1)
+    miny, maxy = float(turned[:, 1].min()), float(turned[:, 1].max())
+    n = max(1, math.ceil((maxy - miny) / (2.0 * r_s) - 1e-9))
+    d = (maxy - miny) / n
+    rot = None if n == 1 else affinity.rotate(poly, -angle_rad, origin=(0.0, 0.0), use_radians=True)
+    out: list[Swath] = []
+    for k in range(n):
+        lo = miny + k * d
+        if rot is None:  # one strip: the whole hull's corners
+            corners = turned
+        else:
+            minx, maxx = rot.bounds[0], rot.bounds[2]
+            piece = rot.intersection(box(minx - 1.0, lo, maxx + 1.0, lo + d))
+            if piece.is_empty or piece.area <= 0.0:
+                continue
+            corners = np.asarray(piece.convex_hull.exterior.coords)
+        v = lo + 0.5 * d
+        e = np.sqrt(np.maximum(0.0, r_s * r_s - (corners[:, 1] - v) ** 2))
+        x0, x1 = float(np.min(corners[:, 0] + e)), float(np.max(corners[:, 0] - e))
+        if x0 > x1:  # every corner within r_s of one point between them
+            x0 = x1 = 0.5 * (x0 + x1)
+        out.append(
+            Swath((x0 * c - v * s, x0 * s + v * c), (x1 * c - v * s, x1 * s + v * c), part, k, d)
+        )
+    return out
+
+
+def pocket_lanes(poly: BaseGeometry, r_s: float, radius_m: float, part: int) -> list[Swath]:
+    """:func:`covering_lanes` for a pocket at the angle where they cost least
+    (lane length and a turn per lane): the sides of its minimum rotated
+    rectangle and :func:`candidate_angles`."""
+    angles = list(candidate_angles(poly))
+    mrr = poly.minimum_rotated_rectangle
+    if isinstance(mrr, Polygon):
+        ring = np.asarray(mrr.exterior.coords)
+        angles += [math.atan2(*(ring[1] - ring[0])[::-1]), math.atan2(*(ring[2] - ring[1])[::-1])]
+    options = [covering_lanes(poly, a, r_s, part) for a in angles]
+    options = [lanes for lanes in options if lanes]
+    return min(options, key=lambda lanes: lanes_cost_m(lanes, radius_m)) if options else []
+
+
 def mop_up(
     left: BaseGeometry, r_s: float, radius_m: float, first_part: int, leave_m2: float
 ) -> list[Swath]:

@@ -8,13 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shapely
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, Polygon
 
 from sarmission.coverage import searchable_region
 from sarmission.dubins import Pose, shortest_dubins
-from sarmission.flown import flown_score
+from sarmission.flown import flown_score, score_lines
 from sarmission.grid import build_grid
 from sarmission.lane_order import _exact, _lkh, cost_matrix, dubins_lengths, tour_cost
 from sarmission.path import corner_fillet_radii, search_polyline
@@ -22,7 +23,7 @@ from sarmission.pipeline import plan_site
 from sarmission.planners import get_planner
 from sarmission.planners.sweep import SweepPlanner
 from sarmission.scenario import load_scenario, localize
-from sarmission.swaths import Swath, strip_lanes, unswept
+from sarmission.swaths import Swath, covering_lanes, strip_lanes, unswept
 from sarmission.trackplan import with_arcs
 from sarmission.types import Aircraft, PathPlanner, Phase, Planner
 from tests.sites import KM, make_site
@@ -362,3 +363,96 @@ def test_same_plan_as_the_stored_reference(case):
         np.asarray(plan.lanes, dtype=float), want["lanes"], rtol=0.0, atol=1e-6
     )
     assert flown_score(site, plan.path).J == pytest.approx(want["flown_J"], rel=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-4000.0, 4000.0), st.floats(-4000.0, 4000.0)), min_size=3, max_size=9
+    ),
+    st.floats(0.0, math.pi),
+)
+def test_covering_lanes_sweep_a_pocket_whole_and_no_longer_than_strip_lanes(pts, angle):
+    """Every point of the pocket is within r_s of a covering lane (the lane's
+    capsule holds its convex hull's corners, so the whole hull), and where one
+    strip does, the lane is no longer than :func:`strip_lanes`' at that angle,
+    which shortens its ends by the worst case across the strip."""
+    poly = Polygon(pts).convex_hull
+    if not isinstance(poly, Polygon) or poly.area < 1.0:
+        return
+    r_s = 900.0
+    lanes = covering_lanes(poly, angle, r_s, 0)
+    sweeps = [
+        (LineString([w.a, w.b]) if w.a != w.b else Point(w.a)).buffer(r_s * (1 + 1e-6), 64)
+        for w in lanes
+    ]
+    from shapely.ops import unary_union
+
+    assert poly.difference(unary_union(sweeps)).area <= 1e-4 * poly.area
+    if len(lanes) == 1:
+        (strip,) = strip_lanes(poly, angle, r_s, 0) or [None]
+        if strip is not None:
+            assert lanes[0].length_m <= strip.length_m + 1e-6
+
+
+def test_a_wedge_is_covered_by_a_lane_shorter_than_the_strip_rule():
+    """A wedge 30 km long and 12 km wide at its base, swept along its axis: its
+    tip lies on the lane's line, so the lane may stop r_s short of it; the
+    strip rule stops only sqrt(r_s^2 - (d/2)^2) = 5.29 km short of the tip and
+    flies 2.7 km farther."""
+    r_s = 8000.0
+    wedge = Polygon([(0.0, -6000.0), (30000.0, 0.0), (0.0, 6000.0)])
+    (lane,) = covering_lanes(wedge, 0.0, r_s, 0)
+    (strip,) = strip_lanes(wedge, 0.0, r_s, 0)
+    e = math.sqrt(r_s**2 - 6000.0**2)
+    assert strip.length_m == pytest.approx(30000.0 - 2 * e)
+    assert lane.length_m == pytest.approx(30000.0 - r_s - e)
+    swept = LineString([lane.a, lane.b]).buffer(r_s * 1.000001, 64)
+    assert wedge.difference(swept).area < 1.0
+
+
+def test_pass_raster_pockets_are_the_separate_unswept_patches():
+    """Two lanes far apart over a strip leave the water between them and at
+    both ends unswept: the raster's pockets are those patches, each holding its
+    lattice points, largest first, and together about the unswept area."""
+    site = make_site(
+        Polygon([(0, 0), (40 * KM, 0), (40 * KM, 10 * KM), (0, 10 * KM)]),
+        (-5 * KM, 0.0),
+        [],
+        r_s_m=2 * KM,
+    )
+    r_s = site.scenario.aircraft.sensor_radius_m
+    lines = [
+        np.array([[10 * KM, -KM], [10 * KM, 11 * KM]]),
+        np.array([[30 * KM, -KM], [30 * KM, 11 * KM]]),
+    ]
+    score = score_lines(site, lines, 24 * KM)
+    mask = score.raster.passes == 0
+    pockets = score.raster.pockets(mask)
+    assert len(pockets) == 3  # west end, between the lanes, east end
+    assert pockets[0].area >= pockets[1].area >= pockets[2].area
+    points = shapely.points(score.raster.points_xy(mask))
+    assert all(any(p.covers(q) for p in pockets) for q in points)
+    # boxes 1.5 spacings across round the points: the patches, a little grown
+    assert sum(p.area for p in pockets) == pytest.approx(score.missed_area_m2, rel=0.1)
+    assert pockets[0].bounds[0] == pytest.approx(10 * KM + r_s, abs=score.raster.spacing_m)
+
+
+def test_sweeping_what_the_flown_path_missed_lowers_flown_j_on_paper_section4(monkeypatch):
+    """On the paper's section 4 the chosen plan leaves a wedge west of the
+    circular zone unswept; the planner adds a lane for it because flown J
+    drops, and never keeps a fill that raises it (without the fill: the plan
+    before)."""
+    import sarmission.planners.sweep as sweep
+
+    site = localize(
+        load_scenario(Path(__file__).resolve().parents[1] / "examples/paper_section4.toml")
+    )
+    filled = SweepPlanner().plan_path(site)
+    monkeypatch.setattr(sweep, "MAX_FILL_ROUNDS", 0)
+    plain = SweepPlanner().plan_path(site)
+    assert "added where the flown path left water unswept" in filled.notes
+    assert "added" not in plain.notes
+    j_filled, j_plain = flown_score(site, filled.path), flown_score(site, plain.path)
+    assert j_filled.J < j_plain.J - 0.005
+    assert j_filled.missed_rate < j_plain.missed_rate

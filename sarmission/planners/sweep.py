@@ -66,6 +66,7 @@ from sarmission.swaths import (
     clip_to_free,
     lanes_cost_m,
     mop_up,
+    pocket_lanes,
     polygons,
     strip_lanes,
     unswept,
@@ -97,6 +98,9 @@ MANY_LANES = 60  # lanes beyond which only the plain set is flown, at MANY_LANES
 MANY_LANES_TRIMS = (0.5, -1.0)
 LANE_SETS = 6  # candidate lane sets (of sweep_lanes) ordered, flown and scored
 MAX_LEAVE_OUT_TRIALS = 8  # short lanes tried left out, shortest first
+MAX_FILL_TRIALS = 6  # unswept pockets of a flown candidate tried swept, largest first
+MAX_FILL_ROUNDS = 4  # pockets swept one after another while flown J drops
+FILL_MIN_RS2 = 0.05  # of r_s^2: pockets smaller than this are not tried
 FINALISTS = 2  # lane sets (their best trim each) given the leave-out and the full score
 AHEAD_RS = 0.5  # of r_s: a zone this close to the lane's continuation keeps its end
 IMPROVE_S = 20.0  # CPU seconds after which no more candidates are tried (a safety valve;
@@ -618,6 +622,37 @@ def _left_out(cand: tuple, attempt, r_s: float, cpu_started: float) -> tuple:
     return (*best, left_out)
 
 
+def _filled(cand: tuple, full, attempt, pocket_fill, rescore, cpu_started: float):
+    """``cand`` (judge score, trim, flown, lanes, label) with lanes added, one
+    pocket at a time, where its flown path leaves water unswept (a wedge
+    beside a zone, a band a trimmed turn did not reach), while flown J drops;
+    ``full``: its score on the full lattice, whose pockets are looked at.
+    ``pocket_fill(score, flown)`` gives each pocket's lanes, largest first;
+    ``rescore(flown)`` scores a flown candidate on the full lattice.
+    Returns (flown, extra lanes) or None when no pocket's lanes pay."""
+    judge, trim, got, base, _ = cand
+    extra: tuple[Swath, ...] = ()
+    improved = False
+    for _ in range(MAX_FILL_ROUNDS):
+        step = None
+        for lanes in pocket_fill(full, got):
+            if time.process_time() - cpu_started > IMPROVE_S:
+                break
+            try:
+                score, flown = attempt(base, trim, extra + lanes)
+            except PlanningError:
+                continue
+            if _rank(score) < _rank(judge):
+                step = (score, flown, extra + lanes)
+                break
+        if step is None:
+            break
+        judge, got, extra = step
+        full = rescore(got)
+        improved = True
+    return (got, extra) if improved else None
+
+
 class SweepPlanner:
     """Continuous lanes, ordered as a TSP on the true turn and detour costs."""
 
@@ -648,10 +683,11 @@ class SweepPlanner:
         # same: each (lanes, full lanes) is ordered, flown and scored once
         attempts: dict[tuple, tuple | PlanningError] = {}
 
-        def attempt(base: list[Swath], trim: float):
-            lanes = trimmed(site, base, abs(trim) * r_s, air.union)
+        def attempt(base: list[Swath], trim: float, extra: tuple[Swath, ...] = ()):
+            # ``extra``: lanes sweeping what a flown candidate missed, never trimmed
+            lanes = trimmed(site, base, abs(trim) * r_s, air.union) + list(extra)
             # negative: trimmed only where joined along the edge to a neighbouring lane
-            full = base if trim < 0 else None
+            full = base + list(extra) if trim < 0 else None
             key = (_lanes_key(lanes), None if full is None else _lanes_key(full))
             if key not in attempts:
                 try:
@@ -711,16 +747,62 @@ class SweepPlanner:
                 break
             if all(_lanes_key(cand[3]) != _lanes_key(f[3]) for f in finalists):
                 finalists.append(cand)
+        blocked = None if air.union is None else air.union.buffer(air.inner_margin_m + 1.0)
+        kept: dict = {}
+        area_m2, k1, k2, _ = weights(site)
+
+        def rescore(got):
+            return score_lines(site, search_runs(got[0]), got[0].length_m())
+
+        def pocket_fill(score, got) -> list[tuple[Swath, ...]]:
+            """Lanes for each pocket the flown candidate ``got`` (scored
+            ``score``) left unswept, largest first; a pocket whose water is
+            worth less than the flight out to its lanes, k2 x its area against
+            k1 x (their distance from the flown path + their length), is not
+            tried (a screen, not a bound: a join passing near can take them in
+            for less)."""
+            raster = score.raster
+            runs = [xy for xy in search_runs(got[0]) if len(xy) > 1]
+            flown_path = shapely.multilinestrings(runs)
+            out = []
+            for k, pocket in enumerate(raster.pockets(raster.passes == 0)):
+                if len(out) >= MAX_FILL_TRIALS or pocket.area < FILL_MIN_RS2 * r_s * r_s:
+                    break
+                lanes = pocket_lanes(pocket, r_s, radius, -1 - k)
+                lanes = pull_back(air, clip_to_free(lanes, blocked), radius, kept)
+                if not lanes:
+                    continue
+                reach = min(
+                    float(
+                        shapely.distance(
+                            flown_path,
+                            LineString([w.a, w.b]) if w.a != w.b else shapely.points(w.a),
+                        )
+                    )
+                    for w in lanes
+                )
+                if k2 * pocket.area / area_m2 > k1 * (reach + sum(w.length_m for w in lanes)):
+                    out.append(tuple(lanes))
+            return out
+
         finals = []
         for n_final, cand in enumerate(finalists):
             if n_final and time.process_time() - cpu_started > IMPROVE_S:
                 break
             score, trim, got, lanes, label, left_out = _left_out(cand, attempt, r_s, cpu_started)
-            full = score_lines(site, search_runs(got[0]), got[0].length_m())
-            finals.append((full, trim, got, lanes, label, left_out))
+            full = rescore(got)
+            finals.append((full, trim, got, lanes, label, left_out, 0))
+            if len(lanes) > MANY_LANES:
+                continue
+            filled = _filled(
+                (score, trim, got, lanes, label), full, attempt, pocket_fill, rescore, cpu_started
+            )
+            if filled is not None:
+                got, extra = filled
+                finals.append((rescore(got), trim, got, lanes, label, left_out, len(extra)))
         best = _pick(finals)
-        left_out = best[5]
-        _, trim, (path, flown, refused, dropped), _, label, _ = best
+        left_out, filled_n = best[5], best[6]
+        _, trim, (path, flown, refused, dropped), _, label, _, _ = best
         elapsed = time.perf_counter() - started
         return PathPlan(
             method=self.name,
@@ -730,6 +812,11 @@ class SweepPlanner:
                 f"{len(flown)} lanes, {label}, ends at the area edge trimmed by {trim:g} r_s, "
                 f"{refused} join(s) re-ordered round, {dropped} dropped, "
                 f"{left_out} short left out on flown J"
+                + (
+                    f", {filled_n} added where the flown path left water unswept"
+                    if filled_n
+                    else ""
+                )
             ),
             lanes=tuple(flown),
         )

@@ -1,6 +1,8 @@
 """Ordered lanes -> the flyable FlightPath (airport, lanes with turns, airport).
 
-Each lane is a straight piece; consecutive lanes are joined, and the airport
+Each lane is a straight piece, or straights that pass a zone
+(``Swath.gaps``: flown round it between them, as one lane of the order);
+consecutive lanes are joined, and the airport
 legs flown, by :meth:`sarmission.transit.Airspace.transit` (the shortest
 clear Dubins path, or the zone-free transit at radius r), so no turn enters a
 keep-out. A join that cannot be flown (a lane end close to a zone, heading at
@@ -70,10 +72,14 @@ def fly_lanes(
     lanes as flown (ends pulled back where a join needed it)."""
     if not order:
         raise PlanningError("no lane to fly", "the search area has no searchable water")
-    seq: list[list[XY]] = []
-    for i, rev in order:
-        w = lanes[i]
-        seq.append([w.b, w.a] if rev else [w.a, w.b])
+    seq: list[list[XY]] = []  # the straights flown, a lane passing a zone in pieces
+    owner: list[int] = []  # each straight's place in ``order``
+    for k, (i, rev) in enumerate(order):
+        pieces = lanes[i].straights()
+        if rev:
+            pieces = [(b, a) for a, b in reversed(pieces)]
+        seq.extend([a, b] for a, b in pieces)
+        owner.extend([k] * len(pieces))
     headings = [_heading(a, b) for a, b in seq]
     for k, (a, b) in enumerate(seq):  # a one-point lane takes the heading towards the next
         if a == b and k + 1 < len(seq):
@@ -87,7 +93,14 @@ def fly_lanes(
         ],
         radius_m,
     )
-    joins = [_join(air, seq, headings, k, radius_m) for k in range(len(seq) - 1)]
+    joins = []
+    for k in range(len(seq) - 1):
+        try:
+            joins.append(_join(air, seq, headings, k, radius_m))
+        except JoinError as exc:
+            if owner[k] == owner[k + 1]:  # round the zone a lane passes: no order helps
+                raise PlanningError(exc.cause, exc.fix) from exc
+            raise JoinError(owner[k], exc) from exc
     out, home = airport_legs(
         site,
         air,
@@ -111,4 +124,10 @@ def fly_lanes(
         xy = np.array([airport, seq[0][0], airport], dtype=float)
         s = np.array([0.0, s0, s1])
     path = phased_path(site, xy, s, s0, s1, fly_radius_m)
-    return path, [(tuple(a), tuple(b)) for a, b in seq]
+    flown: list[tuple[XY, XY]] = []
+    for k, (a, b) in enumerate(seq):  # each lane from its first straight's start to its last's end
+        if k and owner[k] == owner[k - 1]:
+            flown[-1] = (flown[-1][0], tuple(b))
+        else:
+            flown.append((tuple(a), tuple(b)))
+    return path, flown

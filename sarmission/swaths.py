@@ -45,10 +45,19 @@ class Swath:
     part: int  # which part of the decomposition it sweeps
     row: int  # its strip within the part, counted across the lanes
     spacing_m: float = 0.0  # distance to the neighbouring lanes of its part
+    # where it leaves its line to pass a zone and comes back to it, (leave,
+    # rejoin) in order from a to b: flown round the zone between (a row's
+    # pieces that a zone cut apart, joined; see sweep.rows_passing_zones)
+    gaps: tuple[tuple[XY, XY], ...] = ()
 
     @property
     def length_m(self) -> float:
         return math.dist(self.a, self.b)
+
+    def straights(self) -> list[tuple[XY, XY]]:
+        """Its straight pieces from a to b (one without gaps)."""
+        pts = [self.a, *(p for g in self.gaps for p in g), self.b]
+        return [(pts[k], pts[k + 1]) for k in range(0, len(pts), 2)]
 
 
 def polygons(geom: BaseGeometry) -> list[Polygon]:

@@ -456,3 +456,67 @@ def test_sweeping_what_the_flown_path_missed_lowers_flown_j_on_paper_section4(mo
     j_filled, j_plain = flown_score(site, filled.path), flown_score(site, plain.path)
     assert j_filled.J < j_plain.J - 0.005
     assert j_filled.missed_rate < j_plain.missed_rate
+
+
+def _turning_rad(xy: np.ndarray) -> float:
+    """Total absolute heading change along a polyline."""
+    d = np.diff(xy, axis=0)
+    d = d[np.hypot(*d.T) > 1e-9]
+    h = np.arctan2(d[:, 1], d[:, 0])
+    return float(np.abs(np.angle(np.exp(1j * np.diff(h)))).sum())
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.floats(-600.0, 600.0), st.floats(150.0, 450.0), st.floats(0.0, math.pi / 2))
+def test_a_row_a_zone_cuts_is_one_lane_flown_round_it_without_a_loop(offset, half, angle):
+    """A row cut in two by a square zone (of any size and turn, anywhere across
+    the row) becomes one lane with one gap where the way round costs less
+    than the two turns the split would; flown, the way round keeps out of the
+    zone, turns no tighter than r_min, makes no loop (turns less than a full
+    circle) and leaves the row no later than needed for that."""
+    from shapely import affinity
+
+    from sarmission.planners.sweep import rows_passing_zones
+    from sarmission.swaths import clip_to_free, turn_cost_m
+    from sarmission.transit import Airspace
+
+    zone = affinity.rotate(
+        Polygon([(-half, -half), (half, -half), (half, half), (-half, half)]),
+        angle,
+        use_radians=True,
+    )
+    zone = affinity.translate(zone, 3000.0, offset)
+    air = Airspace([zone])
+    row = [Swath((0.0, 0.0), (6000.0, 0.0), 0, 0, 300.0)]
+    pieces = clip_to_free(row, zone.buffer(1.0))
+    if len(pieces) != 2:  # the zone misses or only grazes the row
+        return
+    (lane,) = rows_passing_zones(air, pieces, 220.0) or [None]
+    if lane is None or not lane.gaps:
+        return  # not worth it here: the two turns cost less
+    assert lane.a == pieces[0].a and lane.b == pieces[1].b and len(lane.gaps) == 1
+    leave, rejoin = lane.gaps[0]
+    way = air.transit(Pose(*leave, 0.0), Pose(*rejoin, 0.0), 220.0, last_resort=False)
+    pts = np.array([p.pose_at(s).xy for p in way for s in np.linspace(0.0, p.length_m, 24)])
+    assert LineString(pts).intersection(zone).length < 1e-6
+    assert _turning_rad(pts) < 2.0 * math.pi
+    extra = sum(p.length_m for p in way) - math.dist(leave, rejoin)
+    assert extra < 2.0 * turn_cost_m(220.0, 300.0)
+    assert leave[0] <= pieces[0].b[0] + 1e-6 and rejoin[0] >= pieces[1].a[0] - 1e-6
+
+
+def test_rows_passing_the_zones_beat_the_cell_routes_on_the_uav_case():
+    """tests/data/uav_two_zones (r_min 220 m > r_s 150 m, a circle and a
+    rectangle): with the rows cut by a zone joined round it, sweep flies
+    fewer lanes and beats the cell-route lanes planner on flown J (before,
+    its pieces' ends turned beside the zones in loops: 1.46 against 1.32)."""
+    site = localize(load_scenario(Path(__file__).resolve().parent / "data/uav_two_zones.toml"))
+    grid = build_grid(site)
+    sweep = SweepPlanner().plan_path(site, grid)
+    lanes = plan_site(site, ["lanes"]).results[0]
+    assert "rows passing the zones" in sweep.notes
+    xy = sweep.path.xy()
+    line = LineString(xy)
+    assert all(line.intersection(z.keep_out).length < 1e-6 for z in site.zones)
+    assert corner_fillet_radii(xy).min() >= 220.0 * (1 - 1e-9)
+    assert flown_score(site, sweep.path).J < lanes.flown.J

@@ -1,8 +1,9 @@
 """``sweep``: our path planner, lanes in continuous space ordered on the flown cost.
 
 1. Lane sets for the searchable region (area minus every keep-out with its
-   margin): the whole at its best angle, the same turned 90 degrees,
-   boustrophedon cells (:func:`sarmission.swaths.boustrophedon`) each at its
+   margin): the whole at its best angle, the same with each row a zone cuts
+   flown round it as one lane (:func:`rows_passing_zones`), the same turned
+   90 degrees, boustrophedon cells (:func:`sarmission.swaths.boustrophedon`) each at its
    own best angle, and two *combs*: a band 2 r_s wide along one end of the
    lanes swept across them, so that the tour can come back along it and end
    near where it began. The cheapest ``LANE_SETS`` by the estimate below go on.
@@ -24,8 +25,9 @@
    lane's, whose cross leg sweeps the band the trim leaves), each lane set
    flown and scored by flown J (:func:`sarmission.flown.score_lines` on a
    coarser lattice); then short lanes (slivers, mopped-up pockets) are left
-   out one at a time while flown J drops. The lowest flown J is kept (of
-   near-ties, the one that leaves least unswept).
+   out one at a time while flown J drops, and lanes added where the flown
+   path leaves a pocket unswept while flown J drops (:func:`_filled`). The
+   lowest flown J is kept (of near-ties, the one that leaves least unswept).
 
 Lane sets are ranked on an estimate of the flown J in metres of flight:
 lane length + a half turn per lane + (5 x missed + re-searched area) / 2 r_s,
@@ -36,6 +38,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 import shapely
@@ -69,6 +72,7 @@ from sarmission.swaths import (
     pocket_lanes,
     polygons,
     strip_lanes,
+    turn_cost_m,
     unswept,
 )
 from sarmission.transit import Airspace
@@ -96,7 +100,7 @@ MAX_COMB_PARTS = 3  # combs are tried on regions of at most this many parts
 TIE_J = 0.002  # flown J this close to the lowest counts as a tie (see _pick)
 MANY_LANES = 60  # lanes beyond which only the plain set is flown, at MANY_LANES_TRIMS
 MANY_LANES_TRIMS = (0.5, -1.0)
-LANE_SETS = 6  # candidate lane sets (of sweep_lanes) ordered, flown and scored
+LANE_SETS = 7  # candidate lane sets (of sweep_lanes) ordered, flown and scored
 MAX_LEAVE_OUT_TRIALS = 8  # short lanes tried left out, shortest first
 MAX_FILL_TRIALS = 6  # unswept pockets of a flown candidate tried swept, largest first
 MAX_FILL_ROUNDS = 4  # pockets swept one after another while flown J drops
@@ -188,10 +192,86 @@ def _estimate_m(region, lanes: list[Swath], r_s: float, radius_m: float) -> floa
     return lanes_cost_m(lanes, radius_m) + (5.0 * missed + overlap) / (2.0 * r_s)
 
 
-def _complete(region, lanes, blocked, air, r_s, radius_m, first_part, leave_m2, kept):
-    """Clip to the free space, make room to turn, then sweep what is left
+def rows_passing_zones(air: Airspace, lanes: list[Swath], radius_m: float) -> list[Swath]:
+    """Pieces of one row that a zone cut apart (:func:`clip_to_free`) joined
+    into one lane flown round the zone between them (``Swath.gaps``), where
+    the way round (``Airspace.transit``, the sensor on) is longer than the gap
+    by less than the two turns the split costs (:func:`turn_cost_m` each):
+    the row passes the zone as the cell routes' rows do, instead of two
+    pieces whose ends turn beside it."""
+    rows: dict[tuple[int, int], list[Swath]] = {}
+    for w in lanes:
+        rows.setdefault((w.part, w.row), []).append(w)
+    out: list[Swath] = []
+    for w in lanes:
+        pieces = rows.get((w.part, w.row))
+        if pieces is None:
+            continue  # its row is out already
+        del rows[(w.part, w.row)]
+        if len(pieces) == 1 or any(p.a == p.b for p in pieces):
+            out.extend(pieces)
+            continue
+        ux, uy = w.b[0] - w.a[0], w.b[1] - w.a[1]
+        h = math.atan2(uy, ux)
+        pieces = sorted(pieces, key=lambda p: p.a[0] * ux + p.a[1] * uy)
+        cur = pieces[0]
+        for nxt in pieces[1:]:
+            extra, leave, rejoin = _way_round(air, cur, nxt, h, radius_m)
+            if extra < 2.0 * turn_cost_m(radius_m, cur.spacing_m):
+                cur = replace(cur, b=nxt.b, gaps=(*cur.gaps, (leave, rejoin), *nxt.gaps))
+            else:
+                out.append(cur)
+                cur = nxt
+        out.append(cur)
+    return out
+
+
+LEAVE_EARLY = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)  # of r: how far before a zone a row may leave its line
+
+
+def _way_round(air: Airspace, cur: Swath, nxt: Swath, h: float, radius_m: float):
+    """(extra metres, leave, rejoin): the cheapest way from the piece ``cur``
+    round a zone to the next piece ``nxt`` of its row, leaving the line up to
+    3 r before the zone and rejoining up to 3 r after it (a way that leaves
+    at the zone's edge must loop to turn away from it). The extra is the way
+    round's length beyond the straight it replaces."""
+    u = ((cur.b[0] - cur.a[0]) / cur.length_m, (cur.b[1] - cur.a[1]) / cur.length_m)
+    gap = math.dist(cur.b, nxt.a)
+    tries = []
+    for s0 in LEAVE_EARLY:
+        d0 = min(s0 * radius_m, 0.5 * cur.length_m)
+        leave = (cur.b[0] - d0 * u[0], cur.b[1] - d0 * u[1])
+        for s1 in LEAVE_EARLY:
+            d1 = min(s1 * radius_m, 0.5 * nxt.length_m)
+            tries.append((d0, d1, leave, (nxt.a[0] + d1 * u[0], nxt.a[1] + d1 * u[1])))
+    air.prepare_transits([(Pose(*a, h), Pose(*b, h)) for _, _, a, b in tries], radius_m)
+    ways = []
+    for d0, d1, leave, rejoin in tries:
+        try:
+            # as the lane's flight asks it (lane_path: no roundabout for joins)
+            way = air.transit(Pose(*leave, h), Pose(*rejoin, h), radius_m, last_resort=False)
+        except PlanningError:
+            continue
+        ways.append((sum(p.length_m for p in way) - (gap + d0 + d1), d0 + d1, leave, rejoin))
+    if not ways:
+        return math.inf, cur.b, nxt.a
+    # the latest leave (the least water left beside the zone) of the ways
+    # within a quarter circle of the shortest: a way that must loop is a whole
+    # circle longer
+    low = min(w[0] for w in ways)
+    extra, _, leave, rejoin = min(
+        (w for w in ways if w[0] <= low + 0.5 * math.pi * radius_m), key=lambda w: (w[1], w[0])
+    )
+    return extra, leave, rejoin
+
+
+def _complete(region, lanes, blocked, air, r_s, radius_m, first_part, leave_m2, kept, merge=False):
+    """Clip to the free space, make room to turn (with ``merge``, rows a zone
+    cut joined round it: :func:`rows_passing_zones`), then sweep what is left
     (``kept``: the lanes pulled back so far, see :func:`pull_back`)."""
     lanes = pull_back(air, clip_to_free(lanes, blocked), radius_m, kept)
+    if merge:
+        lanes = rows_passing_zones(air, lanes, radius_m)
     part = first_part
     for _ in range(MOP_UP_ROUNDS):
         left = unswept(region, lanes, r_s)
@@ -280,6 +360,13 @@ def sweep_lanes(
             region, across, blocked, air, r_s, radius_m, len(parts), leave_m2, kept
         ),
     }
+    if air.union is not None:  # the same with the rows passing the zones
+        for label, lanes in (
+            (f"one angle per part, rows passing the zones ({len(parts)})", whole),
+        ):
+            candidates[label] = _complete(
+                region, lanes, blocked, air, r_s, radius_m, len(parts), leave_m2, kept, merge=True
+            )
     for side, lanes in combs.items():
         if lanes and len(parts) <= MAX_COMB_PARTS:
             candidates[f"comb, a band across the lanes' {side} ({len(parts)})"] = _complete(
@@ -345,11 +432,15 @@ def trimmed(site: LocalScenario, lanes: list[Swath], trim_m: float, zones=None) 
         ux, uy = (w.b[0] - w.a[0]) / length, (w.b[1] - w.a[1]) / length
         cut_a = trim_m if cuts(w.a, -ux, -uy) else 0.0
         cut_b = trim_m if cuts(w.b, ux, uy) else 0.0
+        if w.gaps:  # a lane passing a zone: its outer straights trimmed, at most by half
+            first, last = w.straights()[0], w.straights()[-1]
+            cut_a = min(cut_a, 0.5 * math.dist(*first))
+            cut_b = min(cut_b, 0.5 * math.dist(*last))
         scale = min(1.0, 0.5 * length / max(cut_a + cut_b, 1e-9))
         cut_a, cut_b = cut_a * scale, cut_b * scale
         a = (w.a[0] + cut_a * ux, w.a[1] + cut_a * uy)
         b = (w.b[0] - cut_b * ux, w.b[1] - cut_b * uy)
-        out.append(Swath(a, b, w.part, w.row, w.spacing_m))
+        out.append(replace(w, a=a, b=b))
     return out
 
 
@@ -387,7 +478,7 @@ def loose_ends_restored(
     for k, (w, f) in enumerate(zip(trimmed_lanes, full, strict=True)):
         a = w.a if keep_a[k] else f.a
         b = w.b if keep_b[k] else f.b
-        out.append(Swath(a, b, w.part, w.row, w.spacing_m))
+        out.append(replace(w, a=a, b=b))
     return out
 
 
@@ -580,7 +671,7 @@ def _order_and_fly(site, air, lanes, radius, fly_r, step, graph, full=None):
 def _lanes_key(lanes: list[Swath]) -> tuple:
     """``lanes`` exactly (coordinates by their bits: -0.0 is not 0.0), as a dict key."""
     xy = np.asarray([(*w.a, *w.b, w.spacing_m) for w in lanes], dtype=float)
-    return xy.tobytes(), tuple((w.part, w.row) for w in lanes)
+    return xy.tobytes(), tuple((w.part, w.row, w.gaps) for w in lanes)
 
 
 def _rank(score) -> float:

@@ -3,8 +3,8 @@
 1. Lane sets for the searchable region (area minus every keep-out with its
    margin): the whole at its best angle, the same with each row a zone cuts
    flown round it as one lane (:func:`rows_passing_zones`), the same turned
-   90 degrees, boustrophedon cells (:func:`sarmission.swaths.boustrophedon`) each at its
-   own best angle, and two *combs*: a band 2 r_s wide along one end of the
+   90 degrees, boustrophedon cells (:func:`sarmission.swaths.boustrophedon`)
+   each at its own best angle, and two *combs*: a band 2 r_s wide along one end of the
    lanes swept across them, so that the tour can come back along it and end
    near where it began. The cheapest ``LANE_SETS`` by the estimate below go on.
 2. Lanes are spaced so that the region's edges are covered, or one fewer where
@@ -109,6 +109,13 @@ FINALISTS = 2  # lane sets (their best trim each) given the leave-out and the fu
 AHEAD_RS = 0.5  # of r_s: a zone this close to the lane's continuation keeps its end
 IMPROVE_S = 20.0  # CPU seconds after which no more candidates are tried (a safety valve;
 # CPU, not wall time, so a loaded machine does not change the plan)
+
+
+def _blocked(air: Airspace):
+    """The keep-outs grown by the arcs' inner margin (and a metre): lanes keep
+    that from every zone, since the waypoint chords that run from a lane into
+    a turn stray up to that far to the inside (None: no zone)."""
+    return None if air.union is None else air.union.buffer(air.inner_margin_m + 1.0)
 
 
 def _turn_room(air: Airspace, pose: Pose, radius_m: float) -> bool:
@@ -294,9 +301,7 @@ def sweep_lanes(
     region = searchable_region(site)
     if region.is_empty or region.area <= 0.0:
         raise PlanningError("the search area has no searchable water", "check the area and zones")
-    # lanes keep the arcs' inner margin from every zone: the waypoint chords that
-    # run from a lane into a turn stray up to that far to the inside
-    blocked = None if air.union is None else air.union.buffer(air.inner_margin_m + 1.0)
+    blocked = _blocked(air)
     # unswept pockets left without a lane of their own, together: well under the 0.5 % target
     leave_m2 = LEAVE_UNSWEPT * region.area
     parts = polygons(region)
@@ -838,7 +843,7 @@ class SweepPlanner:
                 break
             if all(_lanes_key(cand[3]) != _lanes_key(f[3]) for f in finalists):
                 finalists.append(cand)
-        blocked = None if air.union is None else air.union.buffer(air.inner_margin_m + 1.0)
+        blocked = _blocked(air)
         kept: dict = {}
         area_m2, k1, k2, _ = weights(site)
 

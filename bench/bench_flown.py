@@ -325,7 +325,43 @@ def summary(results: list[dict], methods: list[str]) -> list[str]:
             f"  {m:<12} {n:3d} {med} {mx} {statistics.median(vs_bound):10.3f} {best:5d} "
             f"{100 * max(surr):12.3f}"
         )
+    lines += default_summary(results)
     return lines
+
+
+def default_summary(results: list[dict]) -> list[str]:
+    """The default method (``plan --method best``: the lower flown J of
+    :data:`sarmission.pipeline.BEST_OF`) against the issue's targets: on how
+    many scenarios it is at or below every other method run, and its median
+    flown J over paper-dp's (target <= 0.85); None where a BEST_OF planner did
+    not run."""
+    from sarmission.pipeline import BEST_OF
+
+    ratios, lowest, n, behind = [], 0, 0, []
+    for res in results:
+        ok = {r["method"]: r["flown_J"] for r in res["rows"] if "flown_J" in r}
+        if not all(m in ok for m in BEST_OF):
+            continue
+        n += 1
+        ours = min(ok[m] for m in BEST_OF)
+        others = {m: j for m, j in ok.items() if m not in BEST_OF}
+        if "paper-dp" in ok:
+            ratios.append(ours / ok["paper-dp"])
+        if all(ours <= j + 1e-12 for j in others.values()):
+            lowest += 1
+        else:
+            m = min(others, key=others.get)
+            behind.append(f"{res['name']} ({m} {others[m]:.4f} < {ours:.4f})")
+    if not n:
+        return []
+    med = f"{statistics.median(ratios):.3f}" if ratios else "-"
+    out = [
+        "",
+        f"default (best of {', '.join(BEST_OF)}): at or below every other method on "
+        f"{lowest} of {n} scenarios; median flown J / paper-dp's {med} (target <= 0.85)",
+    ]
+    out += [f"  beaten on {b}" for b in behind]
+    return out
 
 
 def scale_check() -> None:

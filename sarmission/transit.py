@@ -460,6 +460,23 @@ _FIRST_EVERY = 12  # surely_blocked_of tests every this many points before the r
 CORE_M = 0.05  # keep-outs shrunk by this much: points surely inside (Airspace._surely_blocked)
 
 
+def _smallest_of_heap(heap: list, k: int) -> list:
+    """The ``k`` smallest entries of the binary min-heap ``heap``, smallest
+    first (what ``heapq.nsmallest(k, heap)`` gives), walking down from the
+    root: O(k log k) however large the heap, where nsmallest reads all of it."""
+    if not heap:
+        return []
+    out = []
+    front = [(heap[0], 0)]
+    while front and len(out) < k:
+        item, i = heapq.heappop(front)
+        out.append(item)
+        for j in (2 * i + 1, 2 * i + 2):
+            if j < len(heap):
+                heapq.heappush(front, (heap[j], j))
+    return out
+
+
 class Airspace:
     """The keep-out zones of one scenario and the flyability questions about them.
 
@@ -872,15 +889,20 @@ class Airspace:
         states += [Pose(x, y, h) for x, y in corners for h in headings]
         n_mid = len(states)
         states += [o.pose for _, o in ends]
-        goals = range(n_mid, len(states))
-        goal_xy = np.asarray([states[k].xy for k in goals])
+        goal_xy = np.asarray([states[k].xy for k in range(n_mid, len(states))])
+        xy = np.asarray([q.xy for q in states])
+        # each state's bound: the straight distance to the nearest goal, or an
+        # end's own cost (what the search adds on reaching it)
+        bounds = np.empty(len(states))
+        for k in range(n_mid):  # row by row: the same sums as one state at a time
+            bounds[k] = np.min(np.hypot(goal_xy[:, 0] - xy[k, 0], goal_xy[:, 1] - xy[k, 1]))
+        bounds[n_mid:] = [c for c, _ in ends]
 
         def bound(k: int) -> float:
-            if k >= n_mid:
-                return ends[k - n_mid][0]
-            p = states[k].xy
-            return float(np.min(np.hypot(goal_xy[:, 0] - p[0], goal_xy[:, 1] - p[1])))
+            return float(bounds[k])
 
+        costs = np.full(len(states), math.inf)  # as ``cost``, for the whole expansion at once
+        closed = np.zeros(len(states), dtype=bool)  # as ``done``
         cost: dict[int, float] = {}
         back: dict[int, tuple[int, list[Piece]]] = {}
         heap: list[tuple[float, int, int, int]] = []  # (f, tie, state, from or -1 if real)
@@ -888,7 +910,7 @@ class Airspace:
         for k, (c, o) in enumerate(starts):
             c += sum(p.length_m for p in o.before)
             if c < cost.get(k, math.inf):
-                cost[k] = c
+                cost[k] = costs[k] = c
                 heapq.heappush(heap, (c + bound(k), tie, k, -1))
                 tie += 1
         done: set[int] = set()
@@ -903,7 +925,7 @@ class Airspace:
                 if (states[u], states[v], radius_m) not in self._pair_cache:
                     # this leg and the next ones in line solved in one batch
                     # (the same legs flown, in the same order)
-                    ahead = heapq.nsmallest(ROUNDABOUT_BATCH, heap)
+                    ahead = _smallest_of_heap(heap, ROUNDABOUT_BATCH)
                     self.prepare_pairs(
                         [(states[u], states[v])]
                         + [
@@ -920,7 +942,7 @@ class Airspace:
                 if v >= n_mid:
                     c += ends[v - n_mid][0] + sum(p.length_m for p in ends[v - n_mid][1].after)
                 if c < cost.get(v, math.inf):
-                    cost[v] = c
+                    cost[v] = costs[v] = c
                     back[v] = (u, path.pieces())
                     heapq.heappush(heap, (c + (0.0 if v >= n_mid else bound(v)), tie, v, -1))
                     tie += 1
@@ -928,6 +950,7 @@ class Airspace:
             if v in done or f > cost[v] + (0.0 if v >= n_mid else bound(v)) + 1e-9:
                 continue
             done.add(v)
+            closed[v] = True
             if v >= n_mid:
                 out = list(ends[v - n_mid][1].after)
                 k = v
@@ -936,15 +959,21 @@ class Airspace:
                     out[:0] = pieces
                 out[:0] = starts[k][1].before
                 return k, v - n_mid, out
-            here = states[v].xy
-            for w in range(n_start, len(states)):
-                if w in done or states[w].xy == here:
-                    continue
-                tail = ends[w - n_mid][0] if w >= n_mid else bound(w)
-                est = cost[v] + math.dist(here, states[w].xy) + tail
-                if est < cost.get(w, math.inf) + (0.0 if w >= n_mid else bound(w)):
-                    heapq.heappush(heap, (est, tie, w, v))
-                    tie += 1
+            # every state not closed, elsewhere, whose estimate through v beats its own
+            here = xy[v]
+            rest = xy[n_start:]
+            est = cost[v] + np.hypot(rest[:, 0] - here[0], rest[:, 1] - here[1]) + bounds[n_start:]
+            own = costs[n_start:] + np.where(
+                np.arange(n_start, len(states)) >= n_mid, 0.0, bounds[n_start:]
+            )
+            push = (
+                ~closed[n_start:]
+                & ((rest[:, 0] != here[0]) | (rest[:, 1] != here[1]))
+                & (est < own)
+            )
+            for i in np.flatnonzero(push):
+                heapq.heappush(heap, (float(est[i]), tie, n_start + int(i), v))
+                tie += 1
         return None
 
     def _unreachable(self, a: XY, b: XY) -> bool:

@@ -145,6 +145,22 @@ def test_roundabout_takes_the_wide_berth_to_any_end_option():
     _assert_clear(sample_pieces(pieces, 50.0), [zone])
 
 
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 40), st.integers()), max_size=300), st.integers(0, 40))
+def test_the_k_smallest_of_a_heap_are_what_nsmallest_gives(items, k):
+    """The roundabout batches the legs next in line by walking the heap from
+    its root; that must be heapq.nsmallest's answer (ties included: entries
+    are tuples, compared whole)."""
+    import heapq
+
+    from sarmission.transit import _smallest_of_heap
+
+    heap = []
+    for x in items:
+        heapq.heappush(heap, x)
+    assert _smallest_of_heap(heap, k) == heapq.nsmallest(k, heap)
+
+
 # The clearance check as it was before it was vectorised (one Polygon per arc),
 # kept as the reference the fast one must agree with.
 def _reference_arc_band(piece, inner_m):

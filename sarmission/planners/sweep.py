@@ -237,38 +237,55 @@ LEAVE_EARLY = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)  # of r: how far before a zone a ro
 
 
 def _way_round(air: Airspace, cur: Swath, nxt: Swath, h: float, radius_m: float):
-    """(extra metres, leave, rejoin): the cheapest way from the piece ``cur``
-    round a zone to the next piece ``nxt`` of its row, leaving the line up to
-    3 r before the zone and rejoining up to 3 r after it (a way that leaves
-    at the zone's edge must loop to turn away from it). The extra is the way
-    round's length beyond the straight it replaces."""
+    """(extra metres, leave, rejoin): the way from the piece ``cur`` round a
+    zone to the next piece ``nxt`` of its row, leaving the line up to 3 r
+    before the zone and rejoining up to 3 r after it (``LEAVE_EARLY``; a way
+    that leaves at the zone's edge must loop to turn away from it). The
+    extra is the way round's length beyond the straight it replaces. Of the
+    ways within a quarter circle of the shortest (a loop is a whole circle
+    longer) the one that leaves latest and rejoins earliest, so that the
+    least water beside the zone is left to the way round: first the ways
+    leaving and rejoining as far from the zone, then, below the one these
+    give, the uneven pairs (a zone nearer one piece's end than the other's)."""
     u = ((cur.b[0] - cur.a[0]) / cur.length_m, (cur.b[1] - cur.a[1]) / cur.length_m)
     gap = math.dist(cur.b, nxt.a)
-    tries = []
-    for s0 in LEAVE_EARLY:
-        d0 = min(s0 * radius_m, 0.5 * cur.length_m)
-        leave = (cur.b[0] - d0 * u[0], cur.b[1] - d0 * u[1])
-        for s1 in LEAVE_EARLY:
-            d1 = min(s1 * radius_m, 0.5 * nxt.length_m)
-            tries.append((d0, d1, leave, (nxt.a[0] + d1 * u[0], nxt.a[1] + d1 * u[1])))
-    air.prepare_transits([(Pose(*a, h), Pose(*b, h)) for _, _, a, b in tries], radius_m)
-    ways = []
-    for d0, d1, leave, rejoin in tries:
-        try:
-            # as the lane's flight asks it (lane_path: no roundabout for joins)
-            way = air.transit(Pose(*leave, h), Pose(*rejoin, h), radius_m, last_resort=False)
-        except PlanningError:
-            continue
-        ways.append((sum(p.length_m for p in way) - (gap + d0 + d1), d0 + d1, leave, rejoin))
-    if not ways:
+    d_cur = [min(f * radius_m, 0.5 * cur.length_m) for f in LEAVE_EARLY]
+    d_nxt = [min(f * radius_m, 0.5 * nxt.length_m) for f in LEAVE_EARLY]
+
+    def ends(i: int, j: int):
+        leave = (cur.b[0] - d_cur[i] * u[0], cur.b[1] - d_cur[i] * u[1])
+        return leave, (nxt.a[0] + d_nxt[j] * u[0], nxt.a[1] + d_nxt[j] * u[1])
+
+    def ways(pairs):
+        tries = [(i, j, *ends(i, j)) for i, j in pairs]
+        air.prepare_transits([(Pose(*a, h), Pose(*b, h)) for _, _, a, b in tries], radius_m)
+        out = []
+        for i, j, leave, rejoin in tries:
+            try:
+                # as the lane's flight asks it (lane_path: no roundabout for joins)
+                way = air.transit(Pose(*leave, h), Pose(*rejoin, h), radius_m, last_resort=False)
+            except PlanningError:
+                continue
+            pulled = d_cur[i] + d_nxt[j]
+            out.append((sum(p.length_m for p in way) - (gap + pulled), pulled, leave, rejoin))
+        return out
+
+    def pick(found):
+        low = min(w[0] for w in found)
+        near = [w for w in found if w[0] <= low + 0.5 * math.pi * radius_m]
+        return min(near, key=lambda w: (w[1], w[0]))
+
+    even = ways([(k, k) for k in range(len(LEAVE_EARLY))])
+    if not even:
         return math.inf, cur.b, nxt.a
-    # the latest leave (the least water left beside the zone) of the ways
-    # within a quarter circle of the shortest: a way that must loop is a whole
-    # circle longer
-    low = min(w[0] for w in ways)
-    extra, _, leave, rejoin = min(
-        (w for w in ways if w[0] <= low + 0.5 * math.pi * radius_m), key=lambda w: (w[1], w[0])
-    )
+    first = pick(even)
+    uneven = [
+        (i, j)
+        for i in range(len(LEAVE_EARLY))
+        for j in range(len(LEAVE_EARLY))
+        if i != j and d_cur[i] + d_nxt[j] < first[1]
+    ]
+    extra, _, leave, rejoin = pick(even + ways(uneven))
     return extra, leave, rejoin
 
 

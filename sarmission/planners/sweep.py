@@ -89,7 +89,8 @@ END_TRIMS = (
     0.0,
 )  # of r_s: lane ends at the area edge, chosen on flown J
 # (negative: only the ends joined along the edge to a neighbouring lane)
-SET_TRIMS = 2  # the first END_TRIMS every lane set is tried at; the best set gets the rest
+SET_TRIMS = 2  # the first END_TRIMS every lane set is tried at; the best sets get the rest
+AGAIN_SETS = 2  # lane sets, best first, tried at the rest of END_TRIMS
 JUDGE_POINTS = 40_000  # lattice points of the flown-J judge between candidates
 LEAVE_UNSWEPT = 0.003  # share of the searchable water small pockets may add up to
 MAX_REFUSED = 40  # lane-end pairs found unjoinable before giving up
@@ -100,7 +101,7 @@ MAX_COMB_PARTS = 3  # combs are tried on regions of at most this many parts
 TIE_J = 0.002  # flown J this close to the lowest counts as a tie (see _pick)
 MANY_LANES = 60  # lanes beyond which only the plain set is flown, at MANY_LANES_TRIMS
 MANY_LANES_TRIMS = (0.5, -1.0)
-LANE_SETS = 7  # candidate lane sets (of sweep_lanes) ordered, flown and scored
+LANE_SETS = 8  # candidate lane sets (of sweep_lanes) ordered, flown and scored
 MAX_LEAVE_OUT_TRIALS = 8  # short lanes tried left out, shortest first
 MAX_FILL_TRIALS = 6  # unswept pockets of a flown candidate tried swept, largest first
 MAX_FILL_ROUNDS = 4  # pockets swept one after another while flown J drops
@@ -385,6 +386,7 @@ def sweep_lanes(
     if air.union is not None:  # the same with the rows passing the zones
         for label, lanes in (
             (f"one angle per part, rows passing the zones ({len(parts)})", whole),
+            (f"one angle per part turned 90 deg, rows passing the zones ({len(parts)})", across),
         ):
             candidates[label] = _complete(
                 region, lanes, blocked, air, r_s, radius_m, len(parts), leave_m2, kept, merge=True
@@ -838,11 +840,17 @@ class SweepPlanner:
                 break
             for trim in END_TRIMS[:SET_TRIMS]:
                 run(lanes, trim, label)
-        first = _pick(tried) if tried else None
-        # the best set, and the first by the estimate, at the other trims
-        again = lane_sets[:1]
-        if lane_sets and first is not None and first[3] is not lane_sets[0][1]:
-            again.insert(0, (first[4], first[3]))
+        # the best sets (``AGAIN_SETS``, by their best flown J so far), and the
+        # first by the estimate, at the other trims: a set's best trim may be
+        # one of the others
+        again: list[tuple[str, list[Swath]]] = []
+        for cand in sorted(tried, key=lambda c: _rank(c[0])):
+            if len(again) >= AGAIN_SETS:
+                break
+            if all(cand[3] is not lanes for _, lanes in again):
+                again.append((cand[4], cand[3]))
+        if lane_sets and all(lane_sets[0][1] is not lanes for _, lanes in again):
+            again.append(lane_sets[0])
         for label, lanes in again:
             for trim in END_TRIMS[SET_TRIMS:]:
                 run(lanes, trim, label)

@@ -273,10 +273,16 @@ def _way_round(air: Airspace, cur: Swath, nxt: Swath, h: float, radius_m: float)
 
     def pick(found):
         low = min(w[0] for w in found)
-        near = [w for w in found if w[0] <= low + 0.5 * math.pi * radius_m]
+        near = [w for w in found if w[0] <= low + quarter]
         return min(near, key=lambda w: (w[1], w[0]))
 
-    even = ways([(k, k) for k in range(len(LEAVE_EARLY))])
+    quarter = 0.5 * math.pi * radius_m
+    at_edge = ways([(0, 0)])
+    if at_edge and at_edge[0][0] <= quarter:
+        # leaving at the zone's edge, within a quarter circle of any way (all
+        # are at least the straight they replace): no way leaves later
+        return at_edge[0][0], at_edge[0][2], at_edge[0][3]
+    even = at_edge + ways([(k, k) for k in range(1, len(LEAVE_EARLY))])
     if not even:
         return math.inf, cur.b, nxt.a
     first = pick(even)

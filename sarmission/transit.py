@@ -892,32 +892,30 @@ class Airspace:
         goal_xy = np.asarray([states[k].xy for k in range(n_mid, len(states))])
         xy = np.asarray([q.xy for q in states])
         # each state's bound: the straight distance to the nearest goal, or an
-        # end's own cost (what the search adds on reaching it)
+        # end's own cost (what the search adds on reaching it); ``heur`` is the
+        # bound a state's cost is ranked with (an end's cost already holds its own)
         bounds = np.empty(len(states))
-        for k in range(n_mid):  # row by row: the same sums as one state at a time
-            bounds[k] = np.min(np.hypot(goal_xy[:, 0] - xy[k, 0], goal_xy[:, 1] - xy[k, 1]))
+        bounds[:n_mid] = np.hypot(
+            goal_xy[None, :, 0] - xy[:n_mid, None, 0], goal_xy[None, :, 1] - xy[:n_mid, None, 1]
+        ).min(axis=1)
         bounds[n_mid:] = [c for c, _ in ends]
-
-        def bound(k: int) -> float:
-            return float(bounds[k])
-
-        costs = np.full(len(states), math.inf)  # as ``cost``, for the whole expansion at once
-        closed = np.zeros(len(states), dtype=bool)  # as ``done``
-        cost: dict[int, float] = {}
+        heur = bounds.copy()
+        heur[n_mid:] = 0.0
+        cost = np.full(len(states), math.inf)  # the best cost found to each state
+        done = np.zeros(len(states), dtype=bool)  # states whose cost is final
         back: dict[int, tuple[int, list[Piece]]] = {}
         heap: list[tuple[float, int, int, int]] = []  # (f, tie, state, from or -1 if real)
         tie = 0
         for k, (c, o) in enumerate(starts):
             c += sum(p.length_m for p in o.before)
-            if c < cost.get(k, math.inf):
-                cost[k] = costs[k] = c
-                heapq.heappush(heap, (c + bound(k), tie, k, -1))
+            if c < cost[k]:
+                cost[k] = c
+                heapq.heappush(heap, (float(c + heur[k]), tie, k, -1))
                 tie += 1
-        done: set[int] = set()
         while heap:
             f, _, v, u = heapq.heappop(heap)
             if u >= 0:  # a tentative leg u -> v: fly it now
-                if v in done:
+                if done[v]:
                     continue
                 budget -= 1
                 if budget < 0:
@@ -929,28 +927,25 @@ class Airspace:
                     self.prepare_pairs(
                         [(states[u], states[v])]
                         + [
-                            (states[a], states[b])
-                            for _, _, b, a in ahead
-                            if a >= 0 and b not in done
+                            (states[a], states[b]) for _, _, b, a in ahead if a >= 0 and not done[b]
                         ],
                         radius_m,
                     )
                 path = self.best_dubins([states[u]], [states[v]], radius_m)
                 if path is None:
                     continue
-                c = cost[u] + path.length_m
+                c = float(cost[u]) + path.length_m
                 if v >= n_mid:
                     c += ends[v - n_mid][0] + sum(p.length_m for p in ends[v - n_mid][1].after)
-                if c < cost.get(v, math.inf):
-                    cost[v] = costs[v] = c
+                if c < cost[v]:
+                    cost[v] = c
                     back[v] = (u, path.pieces())
-                    heapq.heappush(heap, (c + (0.0 if v >= n_mid else bound(v)), tie, v, -1))
+                    heapq.heappush(heap, (float(c + heur[v]), tie, v, -1))
                     tie += 1
                 continue
-            if v in done or f > cost[v] + (0.0 if v >= n_mid else bound(v)) + 1e-9:
+            if done[v] or f > cost[v] + heur[v] + 1e-9:
                 continue
-            done.add(v)
-            closed[v] = True
+            done[v] = True
             if v >= n_mid:
                 out = list(ends[v - n_mid][1].after)
                 k = v
@@ -959,17 +954,14 @@ class Airspace:
                     out[:0] = pieces
                 out[:0] = starts[k][1].before
                 return k, v - n_mid, out
-            # every state not closed, elsewhere, whose estimate through v beats its own
+            # every state not done, elsewhere, whose estimate through v beats its own
             here = xy[v]
             rest = xy[n_start:]
             est = cost[v] + np.hypot(rest[:, 0] - here[0], rest[:, 1] - here[1]) + bounds[n_start:]
-            own = costs[n_start:] + np.where(
-                np.arange(n_start, len(states)) >= n_mid, 0.0, bounds[n_start:]
-            )
             push = (
-                ~closed[n_start:]
+                ~done[n_start:]
                 & ((rest[:, 0] != here[0]) | (rest[:, 1] != here[1]))
-                & (est < own)
+                & (est < cost[n_start:] + heur[n_start:])
             )
             for i in np.flatnonzero(push):
                 heapq.heappush(heap, (float(est[i]), tie, n_start + int(i), v))

@@ -54,6 +54,10 @@ class Swath:
     def length_m(self) -> float:
         return math.dist(self.a, self.b)
 
+    def line(self) -> BaseGeometry:
+        """Its line from a to b (a point for a one-point lane), gaps and all."""
+        return LineString([self.a, self.b]) if self.a != self.b else shapely.points(self.a)
+
     def straights(self) -> list[tuple[XY, XY]]:
         """Its straight pieces from a to b (one without gaps)."""
         pts = [self.a, *(p for g in self.gaps for p in g), self.b]
@@ -349,7 +353,7 @@ def unswept(region: BaseGeometry, lanes: list[Swath], r_s: float) -> BaseGeometr
     than 2 r_s leave on purpose (:func:`strip_lanes` with prices)."""
     if not lanes:
         return region
-    geoms = [LineString([w.a, w.b]) if w.a != w.b else shapely.points(w.a) for w in lanes]
+    geoms = [w.line() for w in lanes]
     swept = unary_union(shapely.buffer(np.asarray(geoms, dtype=object), r_s, quad_segs=8))
     left = region.difference(swept)
     gap = max(0.0, max(w.spacing_m for w in lanes) - 2.0 * r_s)

@@ -190,9 +190,7 @@ def _estimate_m(region, lanes: list[Swath], r_s: float, radius_m: float) -> floa
     """The candidate's flown J in metres of flight (see the module doc)."""
     if not lanes:
         return math.inf
-    geoms = np.asarray(
-        [LineString([w.a, w.b]) if w.a != w.b else shapely.points(w.a) for w in lanes], dtype=object
-    )
+    geoms = np.asarray([w.line() for w in lanes], dtype=object)
     discs = shapely.intersection(shapely.buffer(geoms, r_s, quad_segs=8), region)
     swept = unary_union(discs)
     overlap = float(shapely.area(discs).sum()) - float(swept.area)
@@ -463,9 +461,9 @@ def trimmed(site: LocalScenario, lanes: list[Swath], trim_m: float, zones=None) 
         cut_a = trim_m if cuts(w.a, -ux, -uy) else 0.0
         cut_b = trim_m if cuts(w.b, ux, uy) else 0.0
         if w.gaps:  # a lane passing a zone: its outer straights trimmed, at most by half
-            first, last = w.straights()[0], w.straights()[-1]
-            cut_a = min(cut_a, 0.5 * math.dist(*first))
-            cut_b = min(cut_b, 0.5 * math.dist(*last))
+            pieces = w.straights()
+            cut_a = min(cut_a, 0.5 * math.dist(*pieces[0]))
+            cut_b = min(cut_b, 0.5 * math.dist(*pieces[-1]))
         scale = min(1.0, 0.5 * length / max(cut_a + cut_b, 1e-9))
         cut_a, cut_b = cut_a * scale, cut_b * scale
         a = (w.a[0] + cut_a * ux, w.a[1] + cut_a * uy)
@@ -750,10 +748,10 @@ def _filled(cand: tuple, full, attempt, pocket_fill, rescore, cpu_started: float
     ``full``: its score on the full lattice, whose pockets are looked at.
     ``pocket_fill(score, flown)`` gives each pocket's lanes, largest first;
     ``rescore(flown)`` scores a flown candidate on the full lattice.
-    Returns (flown, extra lanes) or None when no pocket's lanes pay."""
+    Returns (its full score, flown, extra lanes) or None when no pocket's
+    lanes pay."""
     judge, trim, got, base, _ = cand
     extra: tuple[Swath, ...] = ()
-    improved = False
     for _ in range(MAX_FILL_ROUNDS):
         step = None
         for lanes in pocket_fill(full, got):
@@ -769,9 +767,8 @@ def _filled(cand: tuple, full, attempt, pocket_fill, rescore, cpu_started: float
         if step is None:
             break
         judge, got, extra = step
-        full = rescore(got)
-        improved = True
-    return (got, extra) if improved else None
+        full = rescore(got)  # whose pockets the next round looks at
+    return (full, got, extra) if extra else None
 
 
 class SweepPlanner:
@@ -899,15 +896,7 @@ class SweepPlanner:
                 lanes = pull_back(air, clip_to_free(lanes, blocked), radius, kept)
                 if not lanes:
                     continue
-                reach = min(
-                    float(
-                        shapely.distance(
-                            flown_path,
-                            LineString([w.a, w.b]) if w.a != w.b else shapely.points(w.a),
-                        )
-                    )
-                    for w in lanes
-                )
+                reach = min(float(shapely.distance(flown_path, w.line())) for w in lanes)
                 if k2 * pocket.area / area_m2 > k1 * (reach + sum(w.length_m for w in lanes)):
                     out.append(tuple(lanes))
             return out
@@ -925,8 +914,8 @@ class SweepPlanner:
                 (score, trim, got, lanes, label), full, attempt, pocket_fill, rescore, cpu_started
             )
             if filled is not None:
-                got, extra = filled
-                finals.append((rescore(got), trim, got, lanes, label, left_out, len(extra)))
+                full, got, extra = filled
+                finals.append((full, trim, got, lanes, label, left_out, len(extra)))
         best = _pick(finals)
         left_out, filled_n = best[5], best[6]
         _, trim, (path, flown, refused, dropped), _, label, _, _ = best

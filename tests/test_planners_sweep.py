@@ -520,3 +520,21 @@ def test_rows_passing_the_zones_beat_the_cell_routes_on_the_uav_case():
     assert all(line.intersection(z.keep_out).length < 1e-6 for z in site.zones)
     assert corner_fillet_radii(xy).min() >= 220.0 * (1 - 1e-9)
     assert flown_score(site, sweep.path).J < lanes.flown.J
+
+
+@pytest.mark.parametrize("name", ["gen07", "gen21"])
+def test_written_sweep_beats_the_creeping_line_where_a_runner_up_set_wins(name):
+    """bench_flown's gen07 (concave, one zone beside the area, r_min 0.7 r_s)
+    and gen21 (concave 4 km star): the lane set that wins once its short
+    looping lane is left out came 6-7 % behind the best at the first trims,
+    beyond the best two that got the leave-out (creeping-line flew 1.8536
+    and 2.3710 against sweep's 1.8759 and 2.3741). Every set within 10 % of
+    the best now gets it: the written missions' flown J beat the pattern's."""
+    from bench.bench_flown import load
+
+    site = load(name, 30)
+    sweep, creeping = plan_site(site, ["sweep", "creeping-line"]).results
+    assert sweep.flown.J < creeping.flown.J
+    xy = sweep.path.xy()
+    line = LineString(xy)
+    assert all(line.intersection(z.keep_out).length < 1e-6 for z in site.zones)

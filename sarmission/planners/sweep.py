@@ -106,7 +106,9 @@ MAX_LEAVE_OUT_TRIALS = 8  # short lanes tried left out, shortest first
 MAX_FILL_TRIALS = 6  # unswept pockets of a flown candidate tried swept, largest first
 MAX_FILL_ROUNDS = 4  # pockets swept one after another while flown J drops
 FILL_MIN_RS2 = 0.05  # of r_s^2: pockets smaller than this are not tried
-FINALISTS = 2  # lane sets (their best trim each) given the leave-out and the full score
+FINALISTS = 2  # lane sets (their best trim each) given the leave-out and the full score,
+# and every other set whose best flown J is within FINALISTS_WITHIN of the lowest
+FINALISTS_WITHIN = 0.10
 AHEAD_RS = 0.5  # of r_s: a zone this close to the lane's continuation keeps its end
 IMPROVE_S = 20.0  # CPU seconds after which no more candidates are tried (a safety valve;
 # CPU, not wall time, so a loaded machine does not change the plan)
@@ -862,12 +864,15 @@ class SweepPlanner:
         # lanes whose water is not worth the flight to them (a sliver beside a
         # zone, a pocket mopped up): left out one at a time while flown J drops,
         # in the pick and in the best other lane sets (a set whose short lanes
-        # cost it the lead can win without them); the finalists are then
-        # scored on the full lattice, which decides: the judge's coarser
-        # lattice is a few thousandths of J off, about what separates them
+        # cost it the lead can win without them: gen07's lanes turned 90
+        # degrees came 6-7 % behind with a short lane that looped); the
+        # finalists are then scored on the full lattice, which decides: the
+        # judge's coarser lattice is a few thousandths of J off, about what
+        # separates them
         finalists = [_pick(tried)]
+        lowest = min(_rank(c[0]) for c in tried)
         for cand in sorted(tried, key=lambda c: _rank(c[0])):
-            if len(finalists) >= FINALISTS:
+            if len(finalists) >= FINALISTS and _rank(cand[0]) > lowest * (1.0 + FINALISTS_WITHIN):
                 break
             if all(_lanes_key(cand[3]) != _lanes_key(f[3]) for f in finalists):
                 finalists.append(cand)

@@ -356,6 +356,8 @@ def _plan_method(
                 path = build_path(s, grid, route, hooks=hooks, zone_room_m=room_m)
             with hooks.stage("mission", name):
                 return path, build_missions(s, path, leg=SortieLeg(s, room_m))
+
+        runners_up = None  # a cell route is built one way
     else:
 
         def build(
@@ -367,7 +369,14 @@ def _plan_method(
             with hooks.stage("mission", name):
                 return planned, build_missions(s, planned.path, leg=SortieLeg(s, room_m))
 
-    result = _shared_stage(site, name, build, route, score, plan_time_s, hooks)
+        def runners_up(s: LocalScenario, room_m: float, planned: PathPlan, name=name):
+            # the planner's next best plans for the arcs ``planned`` was built at
+            for other in planned.runners_up:
+                with hooks.stage("mission", name):
+                    missions = build_missions(s, other.path, leg=SortieLeg(s, room_m))
+                yield other, missions
+
+    result = _shared_stage(site, name, build, route, score, plan_time_s, hooks, runners_up)
     return replace(result, effect=effectiveness(site, grid, result.path, poc))
 
 
@@ -379,13 +388,15 @@ def _shared_stage(
     score: RouteScore | None,
     plan_time_s: float,
     hooks: StageHooks,
+    runners_up=None,
 ) -> MethodResult:
     """Everything after the FlightPath, the same for both kinds of planner.
     ``build(site)`` gives the path (a path planner's PathPlan) and its
     missions; the tracking choice (sarmission.trackplan) may call it again
-    with other arc settings."""
+    with other arc settings, and fly a path planner's ``runners_up`` where its
+    pick misses the tracking bounds."""
     with hooks.stage("tracking", name):  # the builds inside are timed as path / mission
-        tracking, flown_site, built_path, built = choose_tracking(site, build)
+        tracking, flown_site, built_path, built = choose_tracking(site, build, runners_up)
     path_plan = built_path if isinstance(built_path, PathPlan) else None
     path = built_path.path if path_plan is not None else built_path
     missions = tuple(built)

@@ -92,7 +92,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -479,16 +479,20 @@ def with_zone_room(site: LocalScenario, room_m: float) -> LocalScenario:
 
 
 Build = Callable[[LocalScenario, float], tuple[T, Sequence[Mission]]]
+RunnersUp = Callable[[LocalScenario, float, T], Iterable[tuple[T, Sequence[Mission]]]]
 
 
 def choose_tracking(
-    site: LocalScenario, build: Build
+    site: LocalScenario, build: Build, runners_up: RunnersUp | None = None
 ) -> tuple[TrackingPlan, LocalScenario, T, list[Mission]]:
     """Arc settings and guidance parameters whose predicted track keeps within
     the tolerance (:func:`track_tolerance_m`) of the plan and
     ``mission.zone_buffer_m`` clear of the zones (see the module docstring).
     ``build(scenario, room_m)`` turns a scenario into its path and missions,
-    the path planned around keep-outs grown by ``room_m``. Returns the choice,
+    the path planned around keep-outs grown by ``room_m``;
+    ``runners_up(scenario, room_m, built)`` the next best plans of the planner
+    for a built candidate, each with its missions, tried at the candidate's
+    arcs when it misses the bounds there. Returns the choice,
     the scenario with the chosen arc settings, and its missions.
     PlanningError when no candidate keeps clear of the zones."""
     tolerance = track_tolerance_m(site)
@@ -628,6 +632,17 @@ def choose_tracking(
                 lo = mid
         return found
 
+    def with_runners_up(candidate, room_m: float):
+        """A built candidate's path and missions, then those of the plans the
+        planner ranked next for the same arcs and room (``runners_up``): a
+        path planner's pick and the plans it ranked next differ in their
+        lanes, so one of them may keep the bounds at arcs where the pick does
+        not, before a wider radius is built at all."""
+        tuned, built_path, items = candidate
+        yield built_path, items
+        if runners_up is not None:
+            yield from runners_up(tuned, room_m, built_path)
+
     below = None  # the ladder's factor below the one being tried
     trying = settings.turn_radius_factor
     for factor, step, candidate, at_room, before in candidates():
@@ -637,57 +652,61 @@ def choose_tracking(
             continue
         if split_pass is not None and factor != split_pass[1].turn_radius_factor:
             break
-        tuned, built_path, items = candidate
+        tuned = candidate[0]
         passed = False
         near_clearance = None  # the most clearance of a guidance within the tolerance
         most_clearance = -math.inf  # of any guidance
-        if room > 0.0 and built_path is not path and (factor, step) == own_arcs:
-            # the plan rebuilt with room beside the zones on the scenario's own
-            # arcs: the autopilot's default guidance first, as for the plan
-            # itself, so the parameter file sets none when it is not needed
-            plain = scenario_tracking(site, items, tolerance, buffer)
-            closest = max(closest, plain.clearance_m)
-            if plain.within_bounds:
-                return dataclasses.replace(plain, zone_room_m=room), tuned, built_path, items
-        px4 = settings.firmware is Firmware.PX4
-        for k, (period, accept) in enumerate(
-            PX4_GUIDANCE_CANDIDATES if px4 else GUIDANCE_CANDIDATES
-        ):
-            l1 = _guidance(settings.firmware, period, accept, roll)
-            # Once a candidate clears the zones, a track at least as far off as
-            # it and beyond the tolerance changes nothing: neither kept nor
-            # returned (and at the first guess, beyond twice the tolerance, it
-            # breaks to the next radius either way). Its prediction stops there.
-            cut = None if best is None else _Cut(best[0], (2 if k == 0 else 1) * tolerance)
-            # the clearance is measured from the zones themselves (site), not the grown ones
-            got, worst_first = _predicted(site, items, l1, cut, worst_first)
-            if got is None:
-                if k == 0:
-                    break
-                continue
-            check, clearance = got
-            xtrack = check.crosstrack_max_m
-            plan = TrackingPlan(
-                l1, factor, step, check, clearance, True, tolerance, buffer, at_room
-            )
-            closest = max(closest, clearance)
-            most_clearance = max(most_clearance, clearance)
-            if built_path is path:
-                own_off_m = min(own_off_m, xtrack)
-            if clearance >= buffer:
-                if best is None or xtrack < best[0]:
-                    best = (xtrack, plan, tuned, built_path, items)
-                if xtrack <= tolerance:
-                    if len(items) == 1:
-                        return refined(below, factor, (plan, tuned, built_path, items))
-                    if split_pass is None or len(items) < split_pass[0]:
-                        split_pass = (len(items), plan, tuned, built_path, items)
-                    passed = True
-                    break  # within bounds: no other guidance for these arcs
-            elif xtrack <= tolerance:
-                near_clearance = max(clearance, near_clearance or -math.inf)
-            if k == 0 and xtrack > 2.0 * tolerance:
-                break  # far off with the best guess: a wider radius, not other gains
+        # the plan built at these arcs, then the planner's runners-up for them
+        for built_path, items in with_runners_up(candidate, at_room):
+            if room > 0.0 and built_path is not path and (factor, step) == own_arcs:
+                # the plan rebuilt with room beside the zones on the scenario's own
+                # arcs: the autopilot's default guidance first, as for the plan
+                # itself, so the parameter file sets none when it is not needed
+                plain = scenario_tracking(site, items, tolerance, buffer)
+                closest = max(closest, plain.clearance_m)
+                if plain.within_bounds:
+                    return dataclasses.replace(plain, zone_room_m=room), tuned, built_path, items
+            px4 = settings.firmware is Firmware.PX4
+            for k, (period, accept) in enumerate(
+                PX4_GUIDANCE_CANDIDATES if px4 else GUIDANCE_CANDIDATES
+            ):
+                l1 = _guidance(settings.firmware, period, accept, roll)
+                # Once a candidate clears the zones, a track at least as far off as
+                # it and beyond the tolerance changes nothing: neither kept nor
+                # returned (and at the first guess, beyond twice the tolerance, it
+                # breaks to the next radius either way). Its prediction stops there.
+                cut = None if best is None else _Cut(best[0], (2 if k == 0 else 1) * tolerance)
+                # the clearance is measured from the zones themselves (site), not the grown ones
+                got, worst_first = _predicted(site, items, l1, cut, worst_first)
+                if got is None:
+                    if k == 0:
+                        break
+                    continue
+                check, clearance = got
+                xtrack = check.crosstrack_max_m
+                plan = TrackingPlan(
+                    l1, factor, step, check, clearance, True, tolerance, buffer, at_room
+                )
+                closest = max(closest, clearance)
+                most_clearance = max(most_clearance, clearance)
+                if built_path is path:
+                    own_off_m = min(own_off_m, xtrack)
+                if clearance >= buffer:
+                    if best is None or xtrack < best[0]:
+                        best = (xtrack, plan, tuned, built_path, items)
+                    if xtrack <= tolerance:
+                        if len(items) == 1:
+                            return refined(below, factor, (plan, tuned, built_path, items))
+                        if split_pass is None or len(items) < split_pass[0]:
+                            split_pass = (len(items), plan, tuned, built_path, items)
+                        passed = True
+                        break  # within bounds: no other guidance for these arcs
+                elif xtrack <= tolerance:
+                    near_clearance = max(clearance, near_clearance or -math.inf)
+                if k == 0 and xtrack > 2.0 * tolerance:
+                    break  # far off with the best guess: a wider radius, not other gains
+            if passed:
+                break
         if before is not None and not passed and most_clearance < before[1] + ROOM_GAIN_M:
             # the room bought no clearance: no more rebuilds, and the next
             # candidates at the room they had

@@ -335,6 +335,9 @@ class PathPlan:
     ``lanes`` are the search legs as placed (local metres, ``((x0, y0), (x1,
     y1))`` each, in flight order and direction): what the planner meant to
     sweep, for maps and tests; the path is what is flown and scored.
+    ``runners_up``: the planner's next best plans for the same scenario, best
+    first, which the tracking stage flies instead where this one's predicted
+    track misses its bounds (sarmission.trackplan).
     """
 
     method: str
@@ -342,6 +345,7 @@ class PathPlan:
     plan_time_s: float = 0.0
     notes: str = ""
     lanes: tuple[tuple[tuple[float, float], tuple[float, float]], ...] = ()
+    runners_up: tuple[PathPlan, ...] = ()
 
 
 @runtime_checkable

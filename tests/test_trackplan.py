@@ -205,20 +205,26 @@ def _captured_build(site, method: str):
     captured = {}
     real = pipeline.choose_tracking
 
-    def counting(s, build):
+    def counting(s, build, runners_up=None):
         def counted(scenario, room_m):
             m = scenario.scenario.mission
             calls.append((m.turn_radius_factor, m.heading_step_deg, room_m))
             return build(scenario, room_m)
 
+        def offered(scenario, room_m, planned):
+            for other in runners_up(scenario, room_m, planned):
+                captured.setdefault("runners_up", []).append(other[0])
+                yield other
+
         captured["build"] = build
-        return real(s, counted)
+        return real(s, counted, None if runners_up is None else offered)
 
     pipeline.choose_tracking = counting
     try:
         result = plan_site(site, [method]).results[0]
     finally:
         pipeline.choose_tracking = real
+    _captured_build.runners_up = captured.get("runners_up", [])  # a path planner's, as offered
     return captured["build"], calls, result
 
 
@@ -497,3 +503,23 @@ def test_the_search_builds_no_candidate_that_cannot_be_chosen():
         (1.15, 15.0, room),
         (1.15, 20.0, room),
     ]
+
+
+def test_a_runner_up_that_keeps_the_bounds_is_flown_before_a_wider_radius_is_built():
+    # bench_flown's gen10 (convex 80 km, two zones beside the area, r_min
+    # 1.6 r_s): sweep's pick, built with room beside the zones at r_min and
+    # 15 degrees a waypoint, misses the tolerance with every guidance
+    # setting; the plan it ranked next keeps both bounds there, so no wider
+    # radius is built (the pick alone went on to every radius up to 2 r_min
+    # and flew 1.3 r_min, flown J 4.12 against 3.84)
+    from bench.bench_flown import load
+
+    site = load("gen10", 30)
+    _, calls, r = _captured_build(site, "sweep")
+    t = r.tracking
+    assert t.within_bounds and t.turn_radius_factor == 1.0 and t.zone_room_m > 0.0
+    assert calls == [(1.0, 40.0, 0.0), (1.0, 15.0, t.zone_room_m)]
+    assert any(r.path_plan is other for other in _captured_build.runners_up)
+    assert r.flown.J < 3.9
+    line = LineString(r.path.xy())
+    assert all(line.intersection(z.keep_out).length < 1e-6 for z in site.zones)

@@ -109,6 +109,8 @@ FILL_MIN_RS2 = 0.05  # of r_s^2: pockets smaller than this are not tried
 FINALISTS = 2  # lane sets (their best trim each) given the leave-out and the full score,
 # and every other set whose best flown J is within FINALISTS_WITHIN of the lowest
 FINALISTS_WITHIN = 0.10
+RUNNERS_UP = 2  # next best finals handed on with the pick, for the tracking stage
+RUNNERS_UP_WITHIN = 0.03  # ... when their flown J is within this share of the pick's
 AHEAD_RS = 0.5  # of r_s: a zone this close to the lane's continuation keeps its end
 IMPROVE_S = 20.0  # CPU seconds after which no more candidates are tried (a safety valve;
 # CPU, not wall time, so a loaded machine does not change the plan)
@@ -922,9 +924,25 @@ class SweepPlanner:
                 full, got, extra = filled
                 finals.append((full, trim, got, lanes, label, left_out, len(extra)))
         best = _pick(finals)
-        left_out, filled_n = best[5], best[6]
-        _, trim, (path, flown, refused, dropped), _, label, _, _ = best
         elapsed = time.perf_counter() - started
+        # the next best finals, for the tracking stage to fly where the
+        # pick's predicted track misses its bounds (sarmission.trackplan)
+        runners_up = []
+        for final in sorted(finals, key=lambda f: _rank(f[0])):
+            if len(runners_up) >= RUNNERS_UP or _rank(final[0]) > _rank(best[0]) * (
+                1.0 + RUNNERS_UP_WITHIN
+            ):
+                break
+            if final is not best and all(final[2][0] is not f[2][0] for f in [best, *runners_up]):
+                runners_up.append(final)
+        return replace(
+            self._path_plan(best, elapsed),
+            runners_up=tuple(self._path_plan(f, elapsed) for f in runners_up),
+        )
+
+    def _path_plan(self, final: tuple, elapsed: float) -> PathPlan:
+        """A final (full score, trim, flown, lanes, label, left out, filled) as a PathPlan."""
+        _, trim, (path, flown, refused, dropped), _, label, left_out, filled_n = final
         return PathPlan(
             method=self.name,
             path=path,

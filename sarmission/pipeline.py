@@ -371,10 +371,14 @@ def _plan_method(
 
         def runners_up(s: LocalScenario, room_m: float, planned: PathPlan, name=name):
             # the planner's next best plans for the arcs ``planned`` was built at
-            for other in planned.runners_up:
+            for rank, other in enumerate(planned.runners_up, start=2):
                 with hooks.stage("mission", name):
                     missions = build_missions(s, other.path, leg=SortieLeg(s, room_m))
-                yield other, missions
+                note = (
+                    f"; the planner's choice no. {rank}: "
+                    "the ones before it missed the tracking bounds"
+                )
+                yield replace(other, notes=other.notes + note), missions
 
     result = _shared_stage(site, name, build, route, score, plan_time_s, hooks, runners_up)
     return replace(result, effect=effectiveness(site, grid, result.path, poc))

@@ -662,8 +662,16 @@ def choose_tracking(
         passed = False
         near_clearance = None  # the most clearance of a guidance within the tolerance
         most_clearance = -math.inf  # of any guidance
-        # the plan built at these arcs, then the planner's runners-up for them
-        for built_path, items in with_runners_up(candidate, at_room):
+        near = False  # the plan built at these arcs came within twice the tolerance
+        # the plan built at these arcs, then the planner's runners-up for them:
+        # only when it came near (lanes flown at the same arcs that go far off
+        # with the best guess go far off whichever the planner ranked first),
+        # and only to keep both bounds (the smallest cross-track that clears
+        # the zones, when nothing keeps them, is the built plans')
+        for n, (built_path, items) in enumerate(with_runners_up(candidate, at_room)):
+            primary = n == 0
+            if not primary and not near:
+                break
             if room > 0.0 and built_path is not path and (factor, step) == own_arcs:
                 # the plan rebuilt with room beside the zones on the scenario's own
                 # arcs: the autopilot's default guidance first, as for the plan
@@ -693,6 +701,13 @@ def choose_tracking(
                 plan = TrackingPlan(
                     l1, factor, step, check, clearance, True, tolerance, buffer, at_room
                 )
+                if not primary:
+                    if clearance >= buffer and xtrack <= tolerance and len(items) == 1:
+                        return refined(below, factor, (plan, tuned, built_path, items))
+                    if k == 0 and xtrack > 2.0 * tolerance:
+                        break
+                    continue
+                near = near or xtrack <= 2.0 * tolerance
                 closest = max(closest, clearance)
                 most_clearance = max(most_clearance, clearance)
                 if built_path is path:

@@ -38,11 +38,12 @@ for it costs far more flight. A candidate tracked within the tolerance but
 closer to a zone than the buffer is built once more with room beside the
 zones for what it lacks (and the candidates after it with that room). A path
 planner may hand on the plans it ranked next (``PathPlan.runners_up``: sweep's
-other finals within 3 % of its pick's flown J): where a candidate misses the
-bounds, they are predicted at its arcs before anything wider is built (their
-lanes differ, so one may keep the bounds where the pick does not; on gen10 of
+other finals within 3 % of its pick's flown J): where a candidate came within
+twice the tolerance but missed the bounds, they are predicted at its arcs
+before anything wider is built, and one that keeps both bounds is flown (their
+lanes differ, so one may keep them where the pick does not; on gen10 of
 bench_flown the pick went on to 1.3 r_min, flown J 4.12, its runner-up keeps
-them at r_min, 3.84). When none
+them at r_min, 3.84). They do not count in the fallback below. When none
 does, the one with the smallest predicted cross-track that clears the zones
 by the buffer, and when
 none clears them, PlanningError naming ``mission.zone_buffer_m`` (the

@@ -639,15 +639,16 @@ def choose_tracking(
                 lo = mid
         return found
 
-    def with_runners_up(candidate, room_m: float):
-        """A built candidate's path and missions, then those of the plans the
-        planner ranked next for the same arcs and room (``runners_up``): a
-        path planner's pick and the plans it ranked next differ in their
-        lanes, so one of them may keep the bounds at arcs where the pick does
-        not, before a wider radius is built at all."""
+    def with_runners_up(candidate, room_m: float, wanted: Callable[[], bool]):
+        """A built candidate's path and missions, then, if ``wanted()`` once
+        that one is tried, those of the plans the planner ranked next for the
+        same arcs and room (``runners_up``; their missions are built only
+        then): a path planner's pick and the plans it ranked next differ in
+        their lanes, so one of them may keep the bounds at arcs where the
+        pick does not, before a wider radius is built at all."""
         tuned, built_path, items = candidate
         yield built_path, items
-        if runners_up is not None:
+        if runners_up is not None and wanted():
             yield from runners_up(tuned, room_m, built_path)
 
     below = None  # the ladder's factor below the one being tried
@@ -669,10 +670,11 @@ def choose_tracking(
         # with the best guess go far off whichever the planner ranked first),
         # and only to keep both bounds (the smallest cross-track that clears
         # the zones, when nothing keeps them, is the built plans')
-        for n, (built_path, items) in enumerate(with_runners_up(candidate, at_room)):
+        # ``near`` read when the built plan has been tried (late binding on
+        # purpose: the generator is used up within this iteration)
+        plans = with_runners_up(candidate, at_room, lambda: near)  # noqa: B023
+        for n, (built_path, items) in enumerate(plans):
             primary = n == 0
-            if not primary and not near:
-                break
             if room > 0.0 and built_path is not path and (factor, step) == own_arcs:
                 # the plan rebuilt with room beside the zones on the scenario's own
                 # arcs: the autopilot's default guidance first, as for the plan

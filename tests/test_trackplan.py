@@ -198,9 +198,11 @@ def test_a_paper_scale_aircraft_is_predicted_once_and_not_searched():
     assert row["predicted_zone_clearance_m"] is None  # no zones
 
 
-def _captured_build(site, method: str):
+def _captured_build(site, method: str, offered: list | None = None):
     """The pipeline's build closure for ``method`` on ``site`` (each call
-    recorded as (factor, step, room)) and the choice plan_site made with it."""
+    recorded as (factor, step, room)) and the choice plan_site made with it;
+    a path planner's runners-up, as the tracking search took them, appended
+    to ``offered``."""
     calls: list[tuple[float, float, float]] = []
     captured = {}
     real = pipeline.choose_tracking
@@ -211,20 +213,20 @@ def _captured_build(site, method: str):
             calls.append((m.turn_radius_factor, m.heading_step_deg, room_m))
             return build(scenario, room_m)
 
-        def offered(scenario, room_m, planned):
+        def offering(scenario, room_m, planned):
             for other in runners_up(scenario, room_m, planned):
-                captured.setdefault("runners_up", []).append(other[0])
+                if offered is not None:
+                    offered.append(other[0])
                 yield other
 
         captured["build"] = build
-        return real(s, counted, None if runners_up is None else offered)
+        return real(s, counted, None if runners_up is None else offering)
 
     pipeline.choose_tracking = counting
     try:
         result = plan_site(site, [method]).results[0]
     finally:
         pipeline.choose_tracking = real
-    _captured_build.runners_up = captured.get("runners_up", [])  # a path planner's, as offered
     return captured["build"], calls, result
 
 
@@ -515,11 +517,12 @@ def test_a_runner_up_that_keeps_the_bounds_is_flown_before_a_wider_radius_is_bui
     from bench.bench_flown import load
 
     site = load("gen10", 30)
-    _, calls, r = _captured_build(site, "sweep")
+    offered: list = []
+    _, calls, r = _captured_build(site, "sweep", offered)
     t = r.tracking
     assert t.within_bounds and t.turn_radius_factor == 1.0 and t.zone_room_m > 0.0
     assert calls == [(1.0, 40.0, 0.0), (1.0, 15.0, t.zone_room_m)]
-    assert any(r.path_plan is other for other in _captured_build.runners_up)
+    assert any(r.path_plan is other for other in offered)
     assert r.flown.J < 3.9
     line = LineString(r.path.xy())
     assert all(line.intersection(z.keep_out).length < 1e-6 for z in site.zones)

@@ -933,7 +933,7 @@ class SweepPlanner:
                 1.0 + RUNNERS_UP_WITHIN
             ):
                 break
-            if final is not best and all(final[2][0] is not f[2][0] for f in [best, *runners_up]):
+            if all(final[2][0] is not f[2][0] for f in [best, *runners_up]):
                 runners_up.append(final)
         return replace(
             self._path_plan(best, elapsed),

@@ -26,7 +26,6 @@ tour; up to 316 nodes nothing changes.
 
 from __future__ import annotations
 
-import heapq
 import math
 import weakref
 from collections.abc import Sequence
@@ -299,7 +298,7 @@ def _detours(graph: TransitGraph, pts: np.ndarray, blocked: np.ndarray) -> np.nd
             if floyd:
                 got = np.min(corners.dmat + reach[b][None, :], axis=1)
             else:
-                got = _dijkstra(graph._adj, reach[b], BIG)
+                got = graph.corner_distances(reach[b], BIG)
             corners.via[key] = got
         via[b] = got
     # pairs x corners at a time: a 500-lane order round large zones has
@@ -311,24 +310,6 @@ def _detours(graph: TransitGraph, pts: np.ndarray, blocked: np.ndarray) -> np.nd
         total[part] = np.min(reach[ii[part]] + via[jj[part]], axis=1)
     out[ii, jj] = np.where(total >= BIG, 1e12, total)
     return out
-
-
-def _dijkstra(adj: list[list[tuple[int, float]]], start: np.ndarray, big: float) -> np.ndarray:
-    """Shortest distances over ``adj`` from sources whose start distances are
-    ``start`` (``big``: not a source)."""
-    dist = start.copy()
-    heap = [(float(d), int(u)) for u, d in enumerate(start) if d < big]
-    heapq.heapify(heap)
-    while heap:
-        d, u = heapq.heappop(heap)
-        if d > dist[u]:
-            continue
-        for v, w in adj[u]:
-            nd = d + w
-            if nd < dist[v]:
-                dist[v] = nd
-                heapq.heappush(heap, (nd, v))
-    return dist
 
 
 def _inside_m(region, a: np.ndarray, b: np.ndarray, samples: int = 8) -> np.ndarray:

@@ -5,6 +5,9 @@ searched with Dijkstra. Corners are pushed out by a small clearance so that a
 path touching a corner stays strictly outside the zone; every edge is checked
 against the keep-out polygons themselves. The graph among corners is built once
 per set of zones, on the first query that needs it, and reused for every query.
+The search over it is compiled (:func:`_settle`, numba) and resumable: one per
+start point, settled only as far as each end needs, in the order a heapq
+search settles the corners (tests/test_transit.py checks it against one).
 
 Only corner pairs whose line is tangent at both ends can be edges of a shortest
 path round convex corners, so only those are tested for visibility (the
@@ -129,6 +132,7 @@ class TransitGraph:
         self._path_cache: dict[tuple[XY, XY], list[XY] | PlanningError] = {}
         self._searches: dict[XY, _Dijkstra] = {}
         self._adjacency: list[list[tuple[int, float]]] | None = None
+        self._csr_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @property
     def _adj(self) -> list[list[tuple[int, float]]]:
@@ -170,6 +174,20 @@ class TransitGraph:
                 adj = [pairs[bounds[k] : bounds[k + 1]] for k in range(n)]
             self._adjacency = adj
         return self._adjacency
+
+    @property
+    def _csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:attr:`_adj` as compressed rows (row starts, corners, lengths), for
+        the compiled search (:func:`_settle`)."""
+        if self._csr_arrays is None:
+            adj = self._adj
+            indptr = np.zeros(len(adj) + 1, dtype=np.int64)
+            indptr[1:] = np.cumsum([len(edges) for edges in adj])
+            pairs = [e for edges in adj for e in edges]
+            indices = np.fromiter((v for v, _ in pairs), np.int64, len(pairs))
+            weights = np.fromiter((w for _, w in pairs), float, len(pairs))
+            self._csr_arrays = (indptr, indices, weights)
+        return self._csr_arrays
 
     def _inside(self, p: XY) -> bool:
         return self._blocker is not None and self._blocker.contains(Point(p))
@@ -262,13 +280,14 @@ class TransitGraph:
         nodes, order, dist = self.nodes, search.order, search.dist
         seen = 0
         while True:
-            for u in order[seen:]:
+            for u in order[seen : search.settled].tolist():
                 if to_b[u]:
-                    nd = dist[u] + math.dist(nodes[u], b)
+                    nd = float(dist[u]) + math.dist(nodes[u], b)
                     if nd < best:
                         best, last = nd, u
-            seen = len(order)
-            if not search.settle_below(best):
+            seen = search.settled
+            search.settle_below(best)
+            if search.settled == seen:
                 break
         if last < 0:
             raise PlanningError(
@@ -279,7 +298,7 @@ class TransitGraph:
         u = last
         while u >= 0:
             out.append(nodes[u])
-            u = search.prev[u]
+            u = int(search.prev[u])
         out.append(tuple(a))
         return out[::-1]
 
@@ -291,53 +310,120 @@ class TransitGraph:
         if search is None:
             from_a = self._node_visibility(a, towards=False)
             first = [(k, math.dist(a, self.nodes[k])) for k in np.flatnonzero(from_a).tolist()]
-            search = self._searches[a] = _Dijkstra(self._adj, len(self.nodes), first)
+            search = self._searches[a] = _Dijkstra(self._csr, len(self.nodes), first)
         return search
+
+    def corner_distances(self, start: np.ndarray, big: float) -> np.ndarray:
+        """Shortest distances through the corners to every corner from
+        sources at the distances ``start`` gives (per corner; ``big``: not a
+        source, and what a corner no source reaches gets), by the compiled
+        search."""
+        first = [(int(u), float(start[u])) for u in np.flatnonzero(start < big)]
+        search = _Dijkstra(self._csr, len(self.nodes), first)
+        search.settle_below(math.inf)
+        return np.minimum(search.dist, big)
 
     def distance_m(self, a: XY, b: XY) -> float:
         path = self.shortest_path(a, b)
         return float(LineString(path).length) if len(path) > 1 else 0.0
 
 
-class _Dijkstra:
-    """A shortest-path search over a graph's corners from one start, settled
-    a corner at a time in order of distance (ties: the lower number first),
-    resumable: ``order`` the corners settled so far, ``dist`` and ``prev``
-    (-1: the start) final for those."""
-
-    def __init__(
-        self, adj: list[list[tuple[int, float]]], n: int, first: list[tuple[int, float]]
-    ) -> None:
-        self.adj = adj
-        self.dist = [math.inf] * n
-        self.prev = [-1] * n
-        self.done = [False] * n
-        self.order: list[int] = []
-        self.heap: list[tuple[float, int]] = []
-        for k, d in first:  # the start's edges to the corners it sees
-            if d < self.dist[k]:
-                self.dist[k] = d
-                heapq.heappush(self.heap, (d, k))
-
-    def settle_below(self, limit: float) -> bool:
-        """Settle the next corner if it is nearer than ``limit``; False when
-        none is (or none is left)."""
-        heap, done = self.heap, self.done
-        while heap and done[heap[0][1]]:
-            heapq.heappop(heap)
-        if not heap or heap[0][0] >= limit:
-            return False
-        d, u = heapq.heappop(heap)
+def _settle(indptr, indices, weights, dist, prev, done, order, heap_d, heap_v, counts, limit):
+    """Dijkstra's loop over a graph in CSR form (``indptr``, ``indices``,
+    ``weights``), resumed from its state (``dist``, ``prev``, ``done``, the
+    corners settled so far in ``order``, a binary heap of (distance, corner)
+    in ``heap_d``/``heap_v``; ``counts`` = [heap size, corners settled]):
+    settles corners while the nearest unsettled one is nearer than ``limit``.
+    The heap is ordered by (distance, corner), as Python's heapq orders those
+    tuples, so the corners are settled in the same order (ties: the lower
+    number first). Compiled by :func:`sarmission.tracking.compiled`."""
+    size, m = counts[0], counts[1]
+    while size > 0:
+        d, u = heap_d[0], heap_v[0]
+        if not done[u] and d >= limit:
+            break
+        # pop the top: the last entry sifted down from the root
+        size -= 1
+        if size > 0:
+            ld, lv = heap_d[size], heap_v[size]
+            i = 0
+            while True:
+                c = 2 * i + 1
+                if c >= size:
+                    break
+                if c + 1 < size and (
+                    heap_d[c + 1] < heap_d[c]
+                    or (heap_d[c + 1] == heap_d[c] and heap_v[c + 1] < heap_v[c])
+                ):
+                    c += 1
+                if heap_d[c] < ld or (heap_d[c] == ld and heap_v[c] < lv):
+                    heap_d[i], heap_v[i] = heap_d[c], heap_v[c]
+                    i = c
+                else:
+                    break
+            heap_d[i], heap_v[i] = ld, lv
+        if done[u]:
+            continue  # an entry left behind by a shorter one
         done[u] = True
-        self.order.append(u)
-        dist, prev = self.dist, self.prev
-        for v, w in self.adj[u]:
-            nd = d + w
+        order[m] = u
+        m += 1
+        for e in range(indptr[u], indptr[u + 1]):
+            v = indices[e]
+            nd = d + weights[e]
             if nd < dist[v]:
                 dist[v] = nd
                 prev[v] = u
-                heapq.heappush(heap, (nd, v))
-        return True
+                # push (nd, v), sifted up
+                i = size
+                size += 1
+                while i > 0:
+                    p = (i - 1) // 2
+                    if nd < heap_d[p] or (nd == heap_d[p] and v < heap_v[p]):
+                        heap_d[i], heap_v[i] = heap_d[p], heap_v[p]
+                        i = p
+                    else:
+                        break
+                heap_d[i], heap_v[i] = nd, v
+    counts[0], counts[1] = size, m
+
+
+class _Dijkstra:
+    """A shortest-path search over a graph's corners from one start, settled
+    in order of distance (ties: the lower number first) by the compiled
+    :func:`_settle`, resumable: ``order[:settled]`` the corners settled so
+    far, ``dist`` and ``prev`` (-1: the start) final for those."""
+
+    def __init__(self, csr: tuple[np.ndarray, np.ndarray, np.ndarray], n: int, first) -> None:
+        self.csr = csr
+        self.dist = np.full(n, math.inf)
+        self.prev = np.full(n, -1, dtype=np.int64)
+        self.done = np.zeros(n, dtype=np.bool_)
+        self.order = np.zeros(n, dtype=np.int64)
+        cap = len(first) + len(csr[1]) + 1  # a push per start edge and per relaxed edge at most
+        self.heap_d = np.empty(cap)
+        self.heap_v = np.empty(cap, dtype=np.int64)
+        self.counts = np.zeros(2, dtype=np.int64)
+        heap: list[tuple[float, int]] = []
+        for k, d in first:  # the start's edges to the corners it sees
+            if d < self.dist[k]:
+                self.dist[k] = d
+                heapq.heappush(heap, (d, k))
+        for i, (d, k) in enumerate(heap):  # a valid heap, laid out as heapq left it
+            self.heap_d[i], self.heap_v[i] = d, k
+        self.counts[0] = len(heap)
+
+    @property
+    def settled(self) -> int:
+        return int(self.counts[1])
+
+    def settle_below(self, limit: float) -> None:
+        """Settle every corner nearer than ``limit`` (those settled before kept)."""
+        from sarmission.tracking import compiled
+
+        compiled(_settle)(
+            *self.csr, self.dist, self.prev, self.done, self.order,
+            self.heap_d, self.heap_v, self.counts, float(limit),
+        )  # fmt: skip
 
 
 # --------------------------------------------------------------------------

@@ -354,3 +354,74 @@ def test_batched_pairs_answer_as_the_words_one_by_one(pairs, radius, inner):
     ]
     options = [p for p in options if p is not None]
     assert found == (min(options, key=lambda p: p.length_m) if options else None)
+
+
+def _heapq_search(adj, n, first):
+    """The search the compiled one replaced: Python's heapq over (distance,
+    corner), every corner settled; (order, dist, prev)."""
+    import heapq
+
+    dist, prev, done, order, heap = [math.inf] * n, [-1] * n, [False] * n, [], []
+    for k, d in first:
+        if d < dist[k]:
+            dist[k] = d
+            heapq.heappush(heap, (d, k))
+    while heap:
+        d, u = heapq.heappop(heap)
+        if done[u]:
+            continue
+        done[u] = True
+        order.append(u)
+        for v, w in adj[u]:
+            if d + w < dist[v]:
+                dist[v], prev[v] = d + w, u
+                heapq.heappush(heap, (d + w, v))
+    return order, dist, prev
+
+
+@st.composite
+def _graphs(draw):
+    n = draw(st.integers(1, 40))
+    # lengths from a few values, so that equal distances (ties) are common
+    length = st.sampled_from([0.0, 1.0, 2.0, 2.5, 3.0, 7.25])
+    edges = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1), length)))
+    adj = [[] for _ in range(n)]
+    for u, v, w in edges:
+        if u != v:
+            adj[u].append((v, w))
+            adj[v].append((u, w))
+    for edges_u in adj:
+        edges_u.sort()
+    first = draw(st.lists(st.tuples(st.integers(0, n - 1), length), min_size=1, max_size=6))
+    limits = draw(st.lists(st.sampled_from([0.5, 2.0, 3.0, 4.5, 9.0, math.inf]), max_size=4))
+    return adj, n, first, sorted(limits)
+
+
+@given(_graphs())
+@settings(max_examples=150, deadline=None)
+def test_the_compiled_search_settles_as_heapq_does_and_resumes_where_it_stopped(graph):
+    """The corner search of the transits (compiled, resumable) settles the
+    corners in the order a heapq search does, ties to the lower number, with
+    the same distances and predecessors, however its limits cut it."""
+    from sarmission.transit import _Dijkstra
+
+    adj, n, first, limits = graph
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    indptr[1:] = np.cumsum([len(e) for e in adj])
+    csr = (
+        indptr,
+        np.array([v for e in adj for v, _ in e], dtype=np.int64),
+        np.array([w for e in adj for _, w in e], dtype=float),
+    )
+    want_order, want_dist, want_prev = _heapq_search(adj, n, first)
+    search = _Dijkstra(csr, n, first)
+    for limit in [*limits, math.inf]:
+        search.settle_below(limit)
+        got = search.order[: search.settled].tolist()
+        # a prefix of the full order: every corner nearer than the limit, no other
+        assert got == want_order[: len(got)]
+        assert all(want_dist[u] < limit for u in got)
+        assert all(want_dist[u] >= limit for u in want_order[len(got) :])
+        assert [search.dist[u] for u in got] == [want_dist[u] for u in got]
+        assert [int(search.prev[u]) for u in got] == [want_prev[u] for u in got]
+    assert search.settled == len(want_order)

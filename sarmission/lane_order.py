@@ -18,10 +18,18 @@ time limit to tune, and installs as one wheel. For up to ``EXACT_LANES``
 lanes the order is exact (Held-Karp over lanes and directions) instead.
 
 LKH's trials per run default to the number of nodes, each trial about linear
-in it: beyond ``TRIAL_WORK`` nodes squared (316 nodes, about 160 lanes) the
-trials are capped at ``TRIAL_WORK`` / nodes. On the 500-lane order of a
-1,000 x 1,000 km area that is 100 trials, 1.1 s instead of 6.5 s, and the same
-tour; up to 316 nodes nothing changes.
+in it: beyond ``TRIAL_WORK`` nodes squared (158 nodes, about 78 lanes) the
+trials are capped at ``TRIAL_WORK`` / nodes, and never fewer than
+``MIN_TRIALS``, which is what every order of 124 lanes or more gets. On the
+500-lane order of a 1,000 x 1,000 km area that is 100 trials, 1.1 s instead of
+6.5 s, and the same tour. At 146 lanes (bench_pipeline's uav-10000-zones, 294
+to 300 nodes) the solver took 46 of the plan's 67 CPU seconds at the node
+count of trials; at 100 trials the plan takes 49 s. Single tours there come
+out up to 7 % of their joins' length longer (38 of the plan's 78
+orders, mean 0.3 %), but the plan's candidates differ in trims and arcs by
+more than that: its written mission's flown J went 1.0389 -> 1.0313, and the
+other bench_pipeline cases of over 78 lanes kept theirs (bench_flown's
+scenarios have fewer lanes and do not change).
 """
 
 from __future__ import annotations
@@ -39,7 +47,7 @@ from sarmission.swaths import Swath
 from sarmission.transit import TransitGraph
 
 EXACT_LANES = 8
-TRIAL_WORK = 100_000  # LKH trials x nodes per run, beyond which the trials are capped
+TRIAL_WORK = 25_000  # LKH trials x nodes per run, beyond which the trials are capped
 MIN_TRIALS = 100
 DETOUR_BLOCK = 1 << 21  # pair-corner sums per block in _detours (16 MB a temporary)
 TWO_PI = 2.0 * math.pi

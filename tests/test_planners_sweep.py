@@ -306,10 +306,10 @@ def test_lkh_agrees_with_the_exact_order_when_take_off_and_landing_cost_differen
     assert tour_cost(c, back) != pytest.approx(tour_cost(c, exact), rel=1e-6)
 
 
-@pytest.mark.parametrize("lanes_n", [20, 157, 200])
+@pytest.mark.parametrize("lanes_n", [20, 77, 157, 200])
 def test_lkh_with_capped_trials_is_elkai_below_the_cap_and_a_tour_above(lanes_n):
     """The solver call gives elkai's own tour where the trials are not capped
-    (up to about 300 lanes) and above it still a tour that keeps every lane
+    (up to about 78 lanes) and above it still a tour that keeps every lane
     edge and costs within 1 % of elkai's uncapped one."""
     import elkai
 

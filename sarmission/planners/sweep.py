@@ -99,7 +99,7 @@ NEIGHBOUR_RS = 2.02  # of r_s: trimmed ends this close are neighbours (spacing <
 DROP_SHORTER_THAN = 2.0  # of r_s: lanes tried left out, judged by flown J
 MAX_COMB_PARTS = 3  # combs are tried on regions of at most this many parts
 TIE_J = 0.002  # flown J this close to the lowest counts as a tie (see _pick)
-MANY_LANES = 60  # lanes beyond which only the plain set is flown, at MANY_LANES_TRIMS
+MANY_LANES = 60  # lanes beyond which only the plain set is flown, MANY_LANES_TRIMS first
 MANY_LANES_TRIMS = (0.5, -1.0)
 LANE_SETS = 8  # candidate lane sets (of sweep_lanes) ordered, flown and scored
 MAX_LEAVE_OUT_TRIALS = 8  # short lanes tried left out, shortest first
@@ -837,7 +837,9 @@ class SweepPlanner:
 
         if len(lane_sets[0][1]) > MANY_LANES:
             # many lanes: each candidate costs seconds and the airport legs and
-            # edges weigh little; the plain set at two trims, as before
+            # edges weigh little; the plain set alone, at two trims first (then
+            # at the rest, as the best set: at 10,000 cells the trims that won
+            # were -0.75 and 1 r_s)
             for trim in MANY_LANES_TRIMS:
                 run(lane_sets[0][1], trim, lane_sets[0][0])
             lane_sets = []

@@ -227,12 +227,15 @@ def zone_intrusion(site: LocalScenario, track: np.ndarray) -> tuple[float, int, 
     shapely.prepare(union)
     inside = shapely.intersection(LineString(track), union)
     length = float(inside.length)
-    pts = shapely.points(track)
-    is_in = shapely.contains(union, pts)
+    # a point object made only for the points inside (a predicted track has
+    # tens of thousands of points, nearly all outside)
+    is_in = shapely.contains_xy(union, track[:, 0], track[:, 1])
     entries = int(np.count_nonzero(is_in[1:] & ~is_in[:-1]) + int(is_in[0]))
     if length > 0 and entries == 0:
         entries = 1  # a stretch that cuts a corner between two samples
-    depth = float(shapely.distance(union.boundary, pts[is_in]).max()) if is_in.any() else 0.0
+    if not is_in.any():
+        return length, entries, 0.0
+    depth = float(shapely.distance(union.boundary, shapely.points(track[is_in])).max())
     return length, entries, depth
 
 

@@ -82,6 +82,28 @@ def test_length_inside_a_zone_is_the_chord(radius_m, offset_share):
     assert math.isclose(depth, radius_m - abs(off), rel_tol=2e-3, abs_tol=3.0)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(2, 400))
+def test_entries_and_depth_are_those_of_the_track_points_inside(seed, n):
+    """A wandering track in and out of a zone: its entries and depth are
+    what the points inside it give (each counted by shapely's own contains
+    on a point object), vertices on the zone's edge included."""
+    import shapely
+
+    site = _site_with_circle(1500.0)
+    rng = np.random.default_rng(seed)
+    track = 5 * KM + np.cumsum(rng.normal(0.0, 400.0, (n, 2)), axis=0)
+    ring = np.asarray(site.zones[0].keep_out.exterior.coords)
+    track[rng.random(n) < 0.1] = ring[rng.integers(0, len(ring))]  # some exactly on the edge
+    _, entries, depth = zone_intrusion(site, track)
+    union = site.zones[0].keep_out
+    inside = shapely.contains(union, shapely.points(track))
+    want = int(np.count_nonzero(inside[1:] & ~inside[:-1]) + int(inside[0]))
+    assert entries == want or (want == 0 and entries == 1)  # 1: a corner cut between points
+    pts = [Point(p) for p, k in zip(track, inside, strict=True) if k]
+    assert depth == (max(union.boundary.distance(q) for q in pts) if pts else 0.0)
+
+
 def test_a_track_beside_a_zone_is_not_inside():
     site = _site_with_circle(500.0)
     track = np.column_stack([np.linspace(0, 10 * KM, 500), np.full(500, 5 * KM + 501.0)])

@@ -82,26 +82,38 @@ def crosstrack_m(planned: np.ndarray, track: np.ndarray) -> np.ndarray:
     """Distance of every track point from the planned polyline, metres."""
     planned = np.asarray(planned, float)
     track = np.asarray(track, float)
-    if len(planned) < 3 or len(track) == 0:
-        return shapely.distance(LineString(planned), shapely.points(track))
+    if len(track) == 0:
+        return np.zeros(0)
+    if len(planned) < 3:
+        # one segment (or a point): measured as GEOS measures a point to it,
+        # a segment too short for its squared length as its first point
+        a, b = planned[:1], planned[-1:]
+        return segment_m(track[:, 0], track[:, 1], a, b)
     near = _Nearest(planned, track)
     return near.exact(np.arange(len(track)))
 
 
-def crosstrack_max_m(planned: np.ndarray, track: np.ndarray) -> float:
+def crosstrack_max_m(
+    planned: np.ndarray, track: np.ndarray, legs: np.ndarray | None = None
+) -> float:
     """``crosstrack_m(planned, track).max()`` (0 for no points), measuring
     only the points that could hold it: every point's bound (the distance to
     a segment near it) is at least its distance, so once the largest
     distance measured is at least every unmeasured point's bound, none of
     those can exceed it. The points are measured in order of falling bound,
-    a growing batch at a time; each measured as :func:`crosstrack_m` would."""
+    a growing batch at a time; each measured as :func:`crosstrack_m` would.
+    ``legs``: per track point, the planned segment it was flying (a
+    prediction's :meth:`~sarmission.tracking.PredictedTrack.legs`), whose
+    distance and its neighbours' bound the point instead of the nearest
+    segments of sampled points; any segment bounds it, so the figure is the
+    same either way."""
     planned = np.asarray(planned, float)
     track = np.asarray(track, float)
     if len(track) == 0:
         return 0.0
     if len(planned) < 3:
         return float(crosstrack_m(planned, track).max())
-    near = _Nearest(planned, track)
+    near = _Nearest(planned, track, legs)
     order = np.argsort(-near.bound, kind="stable")
     best, done, batch = -math.inf, 0, _MAX_FIRST_BATCH
     while done < len(order) and best < near.bound[order[done]]:
@@ -120,18 +132,29 @@ class _Nearest:
     long plan); :meth:`exact` measures a point only against the segments
     whose boxes come within its bound."""
 
-    def __init__(self, planned: np.ndarray, track: np.ndarray) -> None:
+    def __init__(
+        self, planned: np.ndarray, track: np.ndarray, legs: np.ndarray | None = None
+    ) -> None:
         self.a, self.b = a, b = planned[:-1], planned[1:]
         self.tree = tree = shapely.STRtree(shapely.linestrings(np.stack([a, b], axis=1)))
-        n = len(track)
-        sample = np.arange(0, n, _SAMPLE_EVERY)
-        if sample[-1] != n - 1:
-            sample = np.append(sample, n - 1)
-        near = tree.query_nearest(shapely.points(track[sample]), all_matches=False)[1]
-        at = np.searchsorted(sample, np.arange(n), side="right") - 1
-        j0, j1 = near[at], near[np.minimum(at + 1, len(sample) - 1)]
         self.px, self.py = px, py = track[:, 0], track[:, 1]
-        self.bound = np.minimum(segment_m(px, py, a[j0], b[j0]), segment_m(px, py, a[j1], b[j1]))
+        if legs is not None:
+            # the segment each point was flying, and the ones before and after it
+            j = np.clip(np.asarray(legs, dtype=np.int64), 0, len(a) - 1)
+            self.bound = segment_m(px, py, a[j], b[j])
+            for k in (np.maximum(j - 1, 0), np.minimum(j + 1, len(a) - 1)):
+                self.bound = np.minimum(self.bound, segment_m(px, py, a[k], b[k]))
+        else:
+            n = len(track)
+            sample = np.arange(0, n, _SAMPLE_EVERY)
+            if sample[-1] != n - 1:
+                sample = np.append(sample, n - 1)
+            near = tree.query_nearest(shapely.points(track[sample]), all_matches=False)[1]
+            at = np.searchsorted(sample, np.arange(n), side="right") - 1
+            j0, j1 = near[at], near[np.minimum(at + 1, len(sample) - 1)]
+            self.bound = np.minimum(
+                segment_m(px, py, a[j0], b[j0]), segment_m(px, py, a[j1], b[j1])
+            )
         self.far_m = _FAR_SEGMENTS * float(np.median(np.hypot(*(b - a).T)))
 
     def exact(self, idx: np.ndarray) -> np.ndarray:
@@ -208,7 +231,7 @@ def segment_m(px: np.ndarray, py: np.ndarray, a: np.ndarray, b: np.ndarray) -> n
     to_a = np.sqrt((px - ax) * (px - ax) + (py - ay) * (py - ay))
     to_b = np.sqrt((px - bx) * (px - bx) + (py - by) * (py - by))
     across = np.abs(s) * np.sqrt(len2)
-    point_like = (ax == bx) & (ay == by)
+    point_like = len2 == 0.0  # the ends equal, or too close for their squared distance
     return np.where(point_like | (r <= 0.0), to_a, np.where(r >= 1.0, to_b, across))
 
 
@@ -252,11 +275,17 @@ def track_crosstrack_m(
 
 
 def track_crosstrack_max_m(
-    planned: np.ndarray, track: np.ndarray, on_plan: np.ndarray | None = None
+    planned: np.ndarray,
+    track: np.ndarray,
+    on_plan: np.ndarray | None = None,
+    legs: np.ndarray | None = None,
 ) -> float:
     """``track_crosstrack_m(planned, track, on_plan).max()`` for a non-empty
-    track, through :func:`crosstrack_max_m` (the points on the plan count 0)."""
-    return crosstrack_max_m(planned, track if on_plan is None else track[~on_plan])
+    track, through :func:`crosstrack_max_m` (the points on the plan count 0;
+    ``legs`` as there)."""
+    if on_plan is None:
+        return crosstrack_max_m(planned, track, legs)
+    return crosstrack_max_m(planned, track[~on_plan], None if legs is None else legs[~on_plan])
 
 
 def check_track(

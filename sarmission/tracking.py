@@ -79,6 +79,14 @@ class PredictedTrack:
     # on (within SETTLED_XTRACK_M of it); None: every point integrated
     settled: np.ndarray | None = None
 
+    def legs(self) -> np.ndarray:
+        """Per track point, the leg (waypoint k to k + 1) it was flown on: the
+        first whose end was reached at or after it (the last reached, for
+        points after it)."""
+        reached = np.asarray(self.reached, dtype=np.int64)
+        legs = np.searchsorted(reached, np.arange(len(self.xy)))
+        return np.minimum(legs, max(len(reached) - 1, 0))
+
 
 # Asked at each waypoint reached, with the leg about to be flown (from
 # waypoint ``leg`` to ``leg + 1``) and the track so far (its x, its y and,

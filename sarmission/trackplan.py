@@ -384,7 +384,7 @@ def _predicted(
             return None, i
         # a mission's largest cross-track is all the choice needs of it; every
         # point's is measured for the worst mission's check alone (below)
-        xt_max = track_crosstrack_max_m(xy, track.xy, track.settled)
+        xt_max = track_crosstrack_max_m(xy, track.xy, track.settled, track.legs())
         worst_m = max(worst_m, xt_max)
         if cut is not None and cut(worst_m):
             return None, i

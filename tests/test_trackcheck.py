@@ -137,8 +137,8 @@ def test_the_largest_crosstrack_is_the_largest_of_every_points(seed, n_plan, n_t
 
     rng = np.random.default_rng(seed)
     planned = np.cumsum(rng.normal(0.0, 200.0, (n_plan, 2)), axis=0)
-    along = planned[rng.integers(0, n_plan, n_track)]
-    track = along + rng.normal(0.0, spread_m, (n_track, 2))
+    at = rng.integers(0, n_plan, n_track)  # the vertex each track point is near
+    track = planned[at] + rng.normal(0.0, spread_m, (n_track, 2))
     xt = crosstrack_m(planned, track)
     assert crosstrack_max_m(planned, track) == float(xt.max())
     want = shapely.distance(LineString(planned), shapely.points(track))
@@ -147,6 +147,14 @@ def test_the_largest_crosstrack_is_the_largest_of_every_points(seed, n_plan, n_t
     assert track_crosstrack_max_m(planned, track, on_plan) == float(
         track_crosstrack_m(planned, track, on_plan).max()
     )
+    # the points' own legs bound them instead of the tree's nearest, and so
+    # does any segment: the same figure with the legs they were taken from,
+    # and with legs at random
+    for legs in (np.minimum(at, n_plan - 2), rng.integers(0, n_plan - 1, n_track)):
+        assert crosstrack_max_m(planned, track, legs) == float(xt.max())
+        assert track_crosstrack_max_m(planned, track, on_plan, legs) == float(
+            track_crosstrack_m(planned, track, on_plan).max()
+        )
 
 
 def test_the_largest_crosstrack_of_a_predicted_uav_sortie():

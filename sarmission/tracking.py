@@ -81,11 +81,9 @@ class PredictedTrack:
 
     def legs(self) -> np.ndarray:
         """Per track point, the leg (waypoint k to k + 1) it was flown on: the
-        first whose end was reached at or after it (the last reached, for
-        points after it)."""
-        reached = np.asarray(self.reached, dtype=np.int64)
-        legs = np.searchsorted(reached, np.arange(len(self.xy)))
-        return np.minimum(legs, max(len(reached) - 1, 0))
+        first whose end was reached at or after it (for the points after the
+        last one reached, the leg after it, on which a stopped flight ended)."""
+        return np.searchsorted(np.asarray(self.reached, dtype=np.int64), np.arange(len(self.xy)))
 
 
 # Asked at each waypoint reached, with the leg about to be flown (from

@@ -704,29 +704,27 @@ def choose_tracking(
                 plan = TrackingPlan(
                     l1, factor, step, check, clearance, True, tolerance, buffer, at_room
                 )
-                if not primary:
-                    if clearance >= buffer and xtrack <= tolerance and len(items) == 1:
-                        return refined(below, factor, (plan, tuned, built_path, items))
-                    if k == 0 and xtrack > 2.0 * tolerance:
-                        break
-                    continue
-                near = near or xtrack <= 2.0 * tolerance
-                closest = max(closest, clearance)
-                most_clearance = max(most_clearance, clearance)
-                if built_path is path:
-                    own_off_m = min(own_off_m, xtrack)
-                if clearance >= buffer:
-                    if best is None or xtrack < best[0]:
+                keeps = clearance >= buffer and xtrack <= tolerance
+                if keeps and len(items) == 1:
+                    return refined(below, factor, (plan, tuned, built_path, items))
+                if primary:
+                    # what the built plan shows is kept for the fallback, the
+                    # split pass and the rebuilds with room; a runner-up is
+                    # flown only to keep both bounds in one sortie (above)
+                    near = near or xtrack <= 2.0 * tolerance
+                    closest = max(closest, clearance)
+                    most_clearance = max(most_clearance, clearance)
+                    if built_path is path:
+                        own_off_m = min(own_off_m, xtrack)
+                    if clearance >= buffer and (best is None or xtrack < best[0]):
                         best = (xtrack, plan, tuned, built_path, items)
-                    if xtrack <= tolerance:
-                        if len(items) == 1:
-                            return refined(below, factor, (plan, tuned, built_path, items))
+                    if keeps:
                         if split_pass is None or len(items) < split_pass[0]:
                             split_pass = (len(items), plan, tuned, built_path, items)
                         passed = True
                         break  # within bounds: no other guidance for these arcs
-                elif xtrack <= tolerance:
-                    near_clearance = max(clearance, near_clearance or -math.inf)
+                    if clearance < buffer and xtrack <= tolerance:
+                        near_clearance = max(clearance, near_clearance or -math.inf)
                 if k == 0 and xtrack > 2.0 * tolerance:
                     break  # far off with the best guess: a wider radius, not other gains
             if passed:

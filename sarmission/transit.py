@@ -36,6 +36,7 @@ from shapely.ops import unary_union
 
 from sarmission.dubins import DubinsPath, Piece, Pose, dubins_paths_many, wrap_pi
 from sarmission.errors import PlanningError
+from sarmission.tracking import compiled
 
 XY = tuple[float, float]
 
@@ -418,8 +419,6 @@ class _Dijkstra:
 
     def settle_below(self, limit: float) -> None:
         """Settle every corner nearer than ``limit`` (those settled before kept)."""
-        from sarmission.tracking import compiled
-
         compiled(_settle)(
             *self.csr, self.dist, self.prev, self.done, self.order,
             self.heap_d, self.heap_v, self.counts, float(limit),

@@ -331,36 +331,51 @@ def summary(results: list[dict], methods: list[str]) -> list[str]:
 
 def default_summary(results: list[dict]) -> list[str]:
     """The default method (``plan --method best``: the lower flown J of
-    :data:`sarmission.pipeline.BEST_OF`) against the issue's targets: on how
-    many scenarios it is at or below every other method run, and its median
-    flown J over paper-dp's (target <= 0.85); None where a BEST_OF planner did
-    not run."""
+    :data:`sarmission.pipeline.BEST_OF`, of those flown as written where one
+    is, as the pipeline picks) against the issue's targets: on how many
+    scenarios it is at or below every other method flown as written (a lower
+    flown J of one whose predicted track misses the tolerance is listed, not
+    counted: it is not what that aircraft would fly), and its median flown J
+    over paper-dp's (target <= 0.85); None where a BEST_OF planner did not
+    run. Rows of results saved before ``flies_as_written`` count as flown as
+    written."""
     from sarmission.pipeline import BEST_OF
 
     ratios, lowest, n, behind = [], 0, 0, []
     for res in results:
-        ok = {r["method"]: r["flown_J"] for r in res["rows"] if "flown_J" in r}
+        ok = {r["method"]: r for r in res["rows"] if "flown_J" in r}
         if not all(m in ok for m in BEST_OF):
             continue
         n += 1
-        ours = min(ok[m] for m in BEST_OF)
-        others = {m: j for m, j in ok.items() if m not in BEST_OF}
+        flies = {m: ok[m].get("flies_as_written", True) for m in ok}
+        picks = [m for m in BEST_OF if flies[m]] or list(BEST_OF)
+        ours = min(ok[m]["flown_J"] for m in picks)
+        others = {m: r["flown_J"] for m, r in ok.items() if m not in BEST_OF}
         if "paper-dp" in ok:
-            ratios.append(ours / ok["paper-dp"])
-        if all(ours <= j + 1e-12 for j in others.values()):
+            ratios.append(ours / ok["paper-dp"]["flown_J"])
+        rivals = {m: j for m, j in others.items() if flies[m]}
+        if all(ours <= j + 1e-12 for j in rivals.values()):
             lowest += 1
         else:
-            m = min(others, key=others.get)
-            behind.append(f"{res['name']} ({m} {others[m]:.4f} < {ours:.4f})")
+            m = min(rivals, key=rivals.get)
+            behind.append(f"{res['name']} ({m} {rivals[m]:.4f} < {ours:.4f})")
+        off = [m for m, r in ok.items() if not flies[m] and r["flown_J"] < ours - 1e-12]
+        if off:
+            behind.append(
+                f"{res['name']}: lower but not flown as written: "
+                + ", ".join(f"{m} {ok[m]['flown_J']:.4f}" for m in off)
+                + " (not counted)"
+            )
     if not n:
         return []
     med = f"{statistics.median(ratios):.3f}" if ratios else "-"
     out = [
         "",
-        f"default (best of {', '.join(BEST_OF)}): at or below every other method on "
-        f"{lowest} of {n} scenarios; median flown J / paper-dp's {med} (target <= 0.85)",
+        f"default (best of {', '.join(BEST_OF)}): at or below every other method flown as "
+        f"written on {lowest} of {n} scenarios; median flown J / paper-dp's {med} "
+        "(target <= 0.85)",
     ]
-    out += [f"  beaten on {b}" for b in behind]
+    out += [f"  {b}" if ": lower but" in b else f"  beaten on {b}" for b in behind]
     return out
 
 

@@ -94,6 +94,34 @@ class MethodResult:
         """The predicted cross-track bound (largest distance from the plan), metres."""
         return None if self.tracking is None else self.tracking.predicted_xtrack_m
 
+    @property
+    def flies_as_written(self) -> bool:
+        """The autopilot is predicted to fly the missions as written: the
+        predicted track within the tracking tolerance of them and the zone
+        buffer clear of every zone (True where tracking is off: nothing is
+        predicted). Its flown J, measured on the written missions, is then
+        what is flown; otherwise the aircraft flies something else."""
+        t = self.tracking
+        return t is None or t.tolerance_m is None or t.within_bounds
+
+    def off_track_reason(self) -> str | None:
+        """Why the missions are not flown as written (None when they are)."""
+        if self.flies_as_written:
+            return None
+        t = self.tracking
+        parts = []
+        if t.predicted_xtrack_m > t.tolerance_m:
+            parts.append(
+                f"the autopilot is predicted to fly up to {t.predicted_xtrack_m:.0f} m off "
+                f"its mission (mission.track_tolerance_m {t.tolerance_m:.0f} m)"
+            )
+        if t.clearance_m < t.buffer_m:
+            parts.append(
+                f"its predicted track comes within {t.clearance_m:.0f} m of a zone's margin "
+                f"(mission.zone_buffer_m {t.buffer_m:.0f} m)"
+            )
+        return " and ".join(parts)
+
     @cached_property  # a geodesic per leg: measured once, read by the row and the map
     def flown_time_s(self) -> float:
         """The written missions' flight time, take-off to landing, every sortie,
@@ -113,13 +141,23 @@ class PlanResult:
     results: tuple[MethodResult, ...]
     flown_bound: float  # a lower bound on any plan's flown J (flown.flown_lower_bound)
     skipped: tuple[tuple[str, str], ...] = ()  # (method, why) that could not plan this site
-    # --method best: (method, flown J) of every planner compared, the kept one
-    # the only result
-    compared: tuple[tuple[str, float], ...] = ()
+    # --method best: (method, flown J, flown as written) of every planner
+    # compared, the kept one the only result
+    compared: tuple[tuple[str, float, bool], ...] = ()
 
     def best(self) -> MethodResult:
-        """The method whose written mission has the lowest flown J."""
-        return min(self.results, key=lambda r: r.flown.J)
+        """The method whose written mission has the lowest flown J, of those
+        the autopilot is predicted to fly as written
+        (:attr:`MethodResult.flies_as_written`) when any is: another's flown J
+        is not what its aircraft would fly."""
+        flown = [r for r in self.results if r.flies_as_written] or list(self.results)
+        return min(flown, key=lambda r: r.flown.J)
+
+    def lower_off_track(self) -> list[MethodResult]:
+        """The methods with a lower flown J than :meth:`best` that are left
+        out of the recommendation because they are not flown as written."""
+        best = self.best()
+        return [r for r in self.results if r.flown.J < best.flown.J and not r.flies_as_written]
 
     def warnings(self) -> list[str]:
         """Every method's parameter warnings, each once, in order, then the
@@ -128,6 +166,13 @@ class PlanResult:
         for r in self.results:
             for w in r.parameters.warnings if r.parameters else ():
                 seen.setdefault(w, None)
+        for r in self.results:
+            if (why := r.off_track_reason()) is not None:
+                seen.setdefault(
+                    f"method {r.method}: {why}; its flown J is not what it would fly "
+                    "(raise aircraft.max_roll_deg or mission.track_tolerance_m)",
+                    None,
+                )
         for name, reason in self.skipped:
             seen.setdefault(f"method {name} left out: {reason}", None)
         return list(seen)
@@ -438,7 +483,7 @@ def plan_scenario(
 def keep_best(plan: PlanResult) -> PlanResult:
     """``plan`` with only its lowest flown J result, the others' flown J in
     ``compared`` (``--method best``)."""
-    compared = tuple((r.method, r.flown.J) for r in plan.results)
+    compared = tuple((r.method, r.flown.J, r.flies_as_written) for r in plan.results)
     return replace(plan, results=(plan.best(),), compared=compared)
 
 
@@ -498,6 +543,8 @@ def _tracking_row(t: TrackingPlan | None) -> dict:
     if t is None:
         return {}
     return {
+        "track_tolerance_m": t.tolerance_m,
+        "flies_as_written": t.tolerance_m is None or t.within_bounds,
         "predicted_xtrack_m": t.predicted_xtrack_m,
         "predicted_xtrack_p95_m": t.predicted.crosstrack_p95_m,
         "predicted_zone_clearance_m": t.clearance_m if math.isfinite(t.clearance_m) else None,
@@ -571,8 +618,16 @@ def format_bound(plan: PlanResult) -> str:
         f"best flown J: {best.method} ({best.flown.J:.4f}); lower bound on flown J "
         f"{plan.flown_bound:.4f} (best is {100 * gap:.1f} % above it)"
     )
+    lower = plan.lower_off_track()
+    if lower:
+        line += "; " + ", ".join(f"{r.method} {r.flown.J:.4f}" for r in lower)
+        line += " lower but not flown as written (see the warnings)"
     if plan.compared:
-        others = ", ".join(f"{m} {j:.4f}" for m, j in plan.compared if m != best.method)
+        others = ", ".join(
+            f"{m} {j:.4f}" + ("" if flies else ", not flown as written")
+            for m, j, flies in plan.compared
+            if m != best.method
+        )
         line += f"\nmethod best: {best.method} kept" + (f" (flown J {others})" if others else "")
     return line
 

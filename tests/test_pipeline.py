@@ -72,3 +72,39 @@ def test_the_flown_figures_of_a_split_mission_count_every_sortie(tmp_path):
     legend = pipeline._metrics_legend(r)
     assert legend["flown length"] == f"{r.flown.length_m / 1000:.1f} km"
     assert legend["sorties"] == "2"
+
+
+def test_the_recommendation_goes_to_a_mission_the_autopilot_flies_as_written():
+    """bench_flown's gen13 (r_min 1.3 r_s at 25-30 m/s: a roll limit of
+    1.5 degrees): the lanes route's written mission has the lower flown J,
+    but no arc setting keeps its predicted track within the tolerance (it
+    goes about twice as far off), so that flown J is not what its aircraft
+    would fly. The recommendation, the bound line and ``--method best`` go
+    to sweep, which keeps the bounds; the JSON row and a warning say why."""
+    from bench.bench_flown import load
+    from sarmission.pipeline import comparison_rows, format_bound, keep_best
+
+    plan = plan_site(load("gen13", 30), ["sweep", "lanes"])
+    by = {r.method: r for r in plan.results}
+    assert by["lanes"].flown.J < by["sweep"].flown.J
+    assert not by["lanes"].flies_as_written and by["sweep"].flies_as_written
+    t = by["lanes"].tracking
+    assert t.predicted_xtrack_m > t.tolerance_m
+    assert plan.best() is by["sweep"]
+    assert plan.lower_off_track() == [by["lanes"]]
+    rows = {r["method"]: r for r in comparison_rows(plan)}
+    for name, r in rows.items():
+        assert r["flies_as_written"] is (
+            r["predicted_xtrack_m"] <= r["track_tolerance_m"]
+            and r["predicted_zone_clearance_m"] >= by[name].tracking.buffer_m
+        )
+    assert rows["lanes"]["flies_as_written"] is False
+    line = format_bound(plan)
+    assert line.startswith("best flown J: sweep (")
+    assert f"lanes {by['lanes'].flown.J:.4f} lower but not flown as written" in line
+    (warning,) = [w for w in plan.warnings() if w.startswith("method lanes:")]
+    assert f"up to {t.predicted_xtrack_m:.0f} m off its mission" in warning
+    assert "mission.track_tolerance_m" in warning and "\n" not in warning
+    kept = keep_best(plan)
+    assert [r.method for r in kept.results] == ["sweep"]
+    assert "(flown J lanes " in format_bound(kept) and "not flown as written" in format_bound(kept)

@@ -176,37 +176,80 @@ def test_snake_around_a_zone(params, zone, by_columns):
     margin = r_min * (1 / math.cos(math.radians(step) / 2) - 1) + 1.0
     edge = site.zones[0].keep_out.exterior
     assume(all(edge.distance(Point(grid.center(c))) > margin for c in route.cells))
-    keep_out = site.zones[0].keep_out
-    core = keep_out.buffer(-margin)  # a lane through it crosses the zone, not grazes it
-    centres = [grid.center(c) for c in route.cells]
-    assume(
-        all(
-            LineString([a, b]).distance(keep_out) > margin or LineString([a, b]).intersects(core)
-            for a, b in zip(centres, centres[1:], strict=False)
-        )
-    )
+    assume(not _grazes_keep_out(site, grid, route, margin))
     path = build_path(site, grid, route)
     check_path(site, grid, route, path)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=PlanningError,
-    reason="open problem: the lane between two cell centres runs 0.75 m inside a "
-    "keep-out's edge; the transit round it is refused, not flown",
+def _open_problem(reason: str):
+    return pytest.mark.xfail(strict=True, raises=PlanningError, reason="open problem: " + reason)
+
+
+@pytest.mark.parametrize(
+    "params, zone, cells",
+    [
+        # found by test_snake_around_a_zone: r_min 1,248 m, a 414 x 200 m zone
+        # whose keep-out's west edge lies 0.75 m west of the first column's centres
+        pytest.param(
+            (3325.0, 3121.0, 624.0, 1248.0, 30.0),
+            ("r", 0.25, 0.5, 414.0, 200.0, 1.0),
+            "snake by columns",
+            marks=_open_problem(
+                "the lane between two cell centres runs 0.75 m inside a keep-out's edge; "
+                "the transit round it is refused, not flown"
+            ),
+            id="snake-0.75m-inside",
+        ),
+        # found by test_route_with_jumps_and_repeats (random, not derandomized):
+        # r_min 1,284 m at 45 degree steps, a circle of 300 m with a 50 m margin
+        # whose keep-out the lane between cells (0, 0) and (1, 0) passes 15.5 m
+        # inside; one way it is flown round (below), out and back not
+        pytest.param(
+            (3797.0, 2143.0, 737.0, 1283.6419389767536, 45.0),
+            ("c", 0.5, 0.5, 300.0, 50.0),
+            ((0, 0), (1, 0), (0, 0)),
+            marks=_open_problem(
+                "a lane 15 m inside a keep-out's edge flown there and back; the chords "
+                "of the turn's return leg cut 8 m into it and the path is refused"
+            ),
+            id="there-and-back-15m-inside",
+        ),
+        pytest.param(
+            (3797.0, 2143.0, 737.0, 1283.6419389767536, 45.0),
+            ("c", 0.5, 0.5, 300.0, 50.0),
+            ((0, 0), (1, 0)),
+            id="one-way-15m-inside",
+        ),
+    ],
 )
-def test_a_lane_grazing_a_keep_out_edge():
-    # found by test_snake_around_a_zone: r_min 1,248 m, a 414 x 200 m zone
-    # whose keep-out's west edge lies 0.75 m west of the first column's centres.
-    # build_path refuses it with a one-line PlanningError naming the zone (the
-    # pipeline leaves the method out); when it flies round, this test passes
-    # and strict xfail fails it, to be turned into a plain test.
-    w, h, r_s, r_min, step = (3325.0, 3121.0, 624.0, 1248.0, 30.0)
-    site = make_site(w, h, r_s, r_min, [("r", 0.25 * w, 0.5 * h, 414.0, 200.0, 1.0)], step_deg=step)
+def test_a_lane_grazing_a_keep_out_edge(params, zone, cells):
+    """Lanes between cell centres that graze a keep-out: build_path refuses
+    the open problems with a one-line PlanningError naming the zone (the
+    pipeline leaves the method out); when one flies round, strict xfail fails
+    it, to be turned into a plain case."""
+    w, h, r_s, r_min, step = params
+    kind, fx, fy, *size = zone
+    site = make_site(w, h, r_s, r_min, [(kind, fx * w, fy * h, *size)], step_deg=step)
     grid = make_grid(site)
-    route = snake(grid, True)
+    route = snake(grid, True) if cells == "snake by columns" else CellRoute("lane", cells)
     path = build_path(site, grid, route)
     check_path(site, grid, route, path)
+
+
+def _grazes_keep_out(site, grid, route, margin: float) -> bool:
+    """A lane between two of the route's cell centres passes within
+    ``margin`` of the first zone's keep-out without crossing its core (the
+    keep-out shrunk by ``margin``: a lane through that crosses the zone, not
+    grazes it)."""
+    keep_out = site.zones[0].keep_out
+    core = keep_out.buffer(-margin)
+    centres = [grid.center(c) for c in route.cells]
+    return any(
+        a != b
+        and LineString([a, b]).distance(keep_out) <= margin
+        and not LineString([a, b]).intersects(core)
+        for a, b in zip(centres, centres[1:], strict=False)
+    )
 
 
 @settings(max_examples=20, deadline=None)
@@ -224,42 +267,10 @@ def test_route_with_jumps_and_repeats(params, rnd):
     assume(cells)
     route = CellRoute("random", tuple(rnd.choice(cells) for _ in range(12)))
     # and a lane between two centres that grazes the keep-out, as there
-    # (test_a_lane_there_and_back_grazing_a_keep_out_edge, found here)
-    keep_out = site.zones[0].keep_out
-    core = keep_out.buffer(-margin)
-    centres = [grid.center(c) for c in route.cells]
-    assume(
-        all(
-            a == b
-            or LineString([a, b]).distance(keep_out) > margin
-            or LineString([a, b]).intersects(core)
-            for a, b in zip(centres, centres[1:], strict=False)
-        )
-    )
+    # (test_a_lane_grazing_a_keep_out_edge, found here)
+    assume(not _grazes_keep_out(site, grid, route, margin))
     path = build_path(site, grid, route)
     check_path(site, grid, route, path)
-
-
-@pytest.mark.xfail(
-    strict=True,
-    raises=PlanningError,
-    reason="open problem: a lane 15 m inside a keep-out's edge flown there and back; "
-    "the chords of the turn's return leg cut 8 m into it and the path is refused",
-)
-def test_a_lane_there_and_back_grazing_a_keep_out_edge():
-    # found by test_route_with_jumps_and_repeats (random, not derandomized):
-    # r_min 1,284 m at 45 degree steps, a circle of 300 m with a 50 m margin
-    # whose keep-out the lane between cells (0, 0) and (1, 0) passes 15.5 m
-    # inside; the lane one way is flown round it, out and back is refused
-    # with a one-line PlanningError naming the zone. When it flies, strict
-    # xfail fails this test, to be turned into a plain one.
-    w, h, r_s, r_min, step = (3797.0, 2143.0, 737.0, 1283.6419389767536, 45.0)
-    site = make_site(w, h, r_s, r_min, [("c", w / 2, h / 2, 300, 50)], step_deg=step)
-    grid = make_grid(site)
-    one_way = CellRoute("one way", ((0, 0), (1, 0)))
-    check_path(site, grid, one_way, build_path(site, grid, one_way))
-    route = CellRoute("there and back", ((0, 0), (1, 0), (0, 0)))
-    check_path(site, grid, route, build_path(site, grid, route))
 
 
 def test_narrow_lanes_make_bulb_turns_and_sample_figures():

@@ -350,19 +350,18 @@ def default_summary(results: list[dict]) -> list[str]:
         flies = {m: ok[m].get("flies_as_written", True) for m in ok}
         picks = [m for m in BEST_OF if flies[m]] or list(BEST_OF)
         ours = min(ok[m]["flown_J"] for m in picks)
-        others = {m: r["flown_J"] for m, r in ok.items() if m not in BEST_OF}
         if "paper-dp" in ok:
             ratios.append(ours / ok["paper-dp"]["flown_J"])
-        rivals = {m: j for m, j in others.items() if flies[m]}
+        rivals = {m: r["flown_J"] for m, r in ok.items() if m not in BEST_OF and flies[m]}
         if all(ours <= j + 1e-12 for j in rivals.values()):
             lowest += 1
         else:
             m = min(rivals, key=rivals.get)
-            behind.append(f"{res['name']} ({m} {rivals[m]:.4f} < {ours:.4f})")
+            behind.append(f"  beaten on {res['name']} ({m} {rivals[m]:.4f} < {ours:.4f})")
         off = [m for m, r in ok.items() if not flies[m] and r["flown_J"] < ours - 1e-12]
         if off:
             behind.append(
-                f"{res['name']}: lower but not flown as written: "
+                f"  {res['name']}: lower but not flown as written: "
                 + ", ".join(f"{m} {ok[m]['flown_J']:.4f}" for m in off)
                 + " (not counted)"
             )
@@ -375,7 +374,7 @@ def default_summary(results: list[dict]) -> list[str]:
         f"written on {lowest} of {n} scenarios; median flown J / paper-dp's {med} "
         "(target <= 0.85)",
     ]
-    out += [f"  {b}" if ": lower but" in b else f"  beaten on {b}" for b in behind]
+    out += behind
     return out
 
 

@@ -101,8 +101,7 @@ class MethodResult:
         buffer clear of every zone (True where tracking is off: nothing is
         predicted). Its flown J, measured on the written missions, is then
         what is flown; otherwise the aircraft flies something else."""
-        t = self.tracking
-        return t is None or t.tolerance_m is None or t.within_bounds
+        return self.tracking is None or self.tracking.flies_as_written
 
     def off_track_reason(self) -> str | None:
         """Why the missions are not flown as written (None when they are)."""
@@ -544,7 +543,7 @@ def _tracking_row(t: TrackingPlan | None) -> dict:
         return {}
     return {
         "track_tolerance_m": t.tolerance_m,
-        "flies_as_written": t.tolerance_m is None or t.within_bounds,
+        "flies_as_written": t.flies_as_written,
         "predicted_xtrack_m": t.predicted_xtrack_m,
         "predicted_xtrack_p95_m": t.predicted.crosstrack_p95_m,
         "predicted_zone_clearance_m": t.clearance_m if math.isfinite(t.clearance_m) else None,

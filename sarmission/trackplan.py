@@ -195,6 +195,12 @@ class TrackingPlan:
         )
 
     @property
+    def flies_as_written(self) -> bool:
+        """The missions are predicted to be flown as written: within both
+        bounds, or tracking off (no tolerance: nothing predicted against)."""
+        return self.tolerance_m is None or self.within_bounds
+
+    @property
     def predicted_xtrack_m(self) -> float:
         """The predicted cross-track bound: the largest distance from the plan."""
         return self.predicted.crosstrack_max_m

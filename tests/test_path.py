@@ -181,6 +181,10 @@ def test_snake_around_a_zone(params, zone, by_columns):
     check_path(site, grid, route, path)
 
 
+# (site params, zone as shares of the area) of the lane 15 m inside a keep-out
+_GRAZED_15M = ((3797.0, 2143.0, 737.0, 1283.6419389767536, 45.0), ("c", 0.5, 0.5, 300.0, 50.0))
+
+
 def _open_problem(reason: str):
     return pytest.mark.xfail(strict=True, raises=PlanningError, reason="open problem: " + reason)
 
@@ -205,8 +209,7 @@ def _open_problem(reason: str):
         # whose keep-out the lane between cells (0, 0) and (1, 0) passes 15.5 m
         # inside; one way it is flown round (below), out and back not
         pytest.param(
-            (3797.0, 2143.0, 737.0, 1283.6419389767536, 45.0),
-            ("c", 0.5, 0.5, 300.0, 50.0),
+            *_GRAZED_15M,
             ((0, 0), (1, 0), (0, 0)),
             marks=_open_problem(
                 "a lane 15 m inside a keep-out's edge flown there and back; the chords "
@@ -214,12 +217,7 @@ def _open_problem(reason: str):
             ),
             id="there-and-back-15m-inside",
         ),
-        pytest.param(
-            (3797.0, 2143.0, 737.0, 1283.6419389767536, 45.0),
-            ("c", 0.5, 0.5, 300.0, 50.0),
-            ((0, 0), (1, 0)),
-            id="one-way-15m-inside",
-        ),
+        pytest.param(*_GRAZED_15M, ((0, 0), (1, 0)), id="one-way-15m-inside"),
     ],
 )
 def test_a_lane_grazing_a_keep_out_edge(params, zone, cells):
